@@ -1,0 +1,32 @@
+"""nox sessions: `nox -s tests`, `nox -s bench [-- --full]`, `nox -s report`.
+
+Each session installs the project with its pinned extras into its own
+virtual environment under .nox/, so a fresh clone needs nothing else.
+"""
+
+import nox
+
+nox.options.default_venv_backend = "venv"
+nox.options.reuse_existing_virtualenvs = True
+nox.options.sessions = ["tests"]
+
+
+@nox.session
+def tests(session):
+    """The test suite (unit, cross-check, property and bad-input tests)."""
+    session.install("-e", ".[test]")
+    session.run("python", "-m", "pytest", *session.posargs)
+
+
+@nox.session
+def bench(session):
+    """The benchmark: conformance, timing, IK protocol and lecture experiments into results/."""
+    session.install("-e", ".[bench]")
+    session.run("python", "-m", "bench", "run", *session.posargs)
+
+
+@nox.session
+def report(session):
+    """Rebuild results/REPORT.md and the plots from the CSVs already in results/."""
+    session.install("-e", ".[bench]")
+    session.run("python", "-m", "bench", "report", *session.posargs)

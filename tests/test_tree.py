@@ -1,0 +1,175 @@
+"""The lecture's link tree and recursions on small robots computed by hand."""
+
+import numpy as np
+import pytest
+
+from reference_impl import load_robot
+from reference_impl.rotation import rodrigues, rpy_to_matrix
+
+# base ─┬─ j1 (revolute z) ─ link1 ─ j2 (prismatic x) ─ link2
+#       └─ j3 (fixed, rpy)  ─ link3 ─ j4 (continuous, axis (0, 2, 0)) ─ link4
+BRANCHED = """
+<robot name="branched">
+  <link name="base"><inertial><origin xyz="0 0 0.1"/><mass value="2"/></inertial></link>
+  <link name="link1"><inertial><origin xyz="0.5 0 0"/><mass value="1"/></inertial></link>
+  <link name="link2"><inertial><mass value="0.5"/></inertial></link>
+  <link name="link3"/>
+  <link name="link4"><inertial><origin xyz="0 0 -0.2"/><mass value="1.5"/></inertial></link>
+  <joint name="j1" type="revolute">
+    <parent link="base"/><child link="link1"/>
+    <origin xyz="0 0 1"/><axis xyz="0 0 1"/><limit lower="-1" upper="1"/>
+  </joint>
+  <joint name="j2" type="prismatic">
+    <parent link="link1"/><child link="link2"/>
+    <origin xyz="1 0 0"/><axis xyz="1 0 0"/><limit lower="0" upper="0.5"/>
+  </joint>
+  <joint name="j3" type="fixed">
+    <parent link="base"/><child link="link3"/>
+    <origin xyz="0 0.5 0" rpy="0.3 -0.2 0.7"/>
+  </joint>
+  <joint name="j4" type="continuous">
+    <parent link="link3"/><child link="link4"/>
+    <origin xyz="0 0 -0.4"/><axis xyz="0 2 0"/>
+  </joint>
+</robot>
+"""
+
+
+@pytest.fixture
+def robot(tmp_path):
+    path = tmp_path / "branched.urdf"
+    path.write_text(BRANCHED)
+    return load_robot(path)
+
+
+def test_connecting_rule(robot):
+    index = {name: i for i, name in enumerate(robot.link_names)}
+    base, l1, l2, l3, l4 = (robot.link(n) for n in ("base", "link1", "link2", "link3", "link4"))
+    assert robot.root_link == "base" and base.parent == -1 and base.sibling == -1
+    assert base.child == index["link1"]  # first child in document order
+    assert l1.sibling == index["link3"] and l3.sibling == -1
+    assert l1.child == index["link2"] and l2.child == -1 and l4.child == -1
+    assert l2.parent == index["link1"] and l4.parent == index["link3"]
+    assert (l1.joint_name, l3.joint_name, base.joint_name) == ("j1", "j3", None)
+
+
+def test_movable_joints_and_limits(robot):
+    assert robot.joint_names == ["j1", "j2", "j4"]  # fixed j3 is not movable
+    lower, upper = robot.joint_limits
+    np.testing.assert_array_equal(lower, [-1, 0, -np.inf])
+    np.testing.assert_array_equal(upper, [1, 0.5, np.inf])
+    np.testing.assert_allclose(robot.link("link4").a, [0, 1, 0])  # normalised axis
+
+
+def test_forward_kinematics_by_hand(robot):
+    q1, q2, q4 = 0.4, 0.3, -0.9
+    robot.forward_kinematics([q1, q2, q4])
+    Rz = rodrigues(np.array([0.0, 0, 1]), q1)
+    np.testing.assert_allclose(robot.transform("link1")[:3, 3], [0, 0, 1], atol=1e-15)
+    np.testing.assert_allclose(robot.transform("link2")[:3, 3], [0, 0, 1] + Rz @ [1 + q2, 0, 0])
+    np.testing.assert_allclose(robot.transform("link2")[:3, :3], Rz)
+    R3 = rpy_to_matrix([0.3, -0.2, 0.7])
+    T4 = robot.transform("link4")
+    np.testing.assert_allclose(T4[:3, 3], [0, 0.5, 0] + R3 @ [0, 0, -0.4])
+    np.testing.assert_allclose(T4[:3, :3], R3 @ rodrigues(np.array([0.0, 1, 0]), q4))
+
+
+def test_mass_and_centre_of_mass(robot):
+    assert robot.total_mass() == pytest.approx(5.0)
+    robot.forward_kinematics([0.0, 0.0, 0.0])
+    expected = (
+        2 * np.array([0, 0, 0.1])
+        + 1 * np.array([0.5, 0, 1])
+        + 0.5 * np.array([1, 0, 1])
+        + 1.5 * robot.transform("link4")[:3, :3] @ [0, 0, -0.2]
+        + 1.5 * robot.transform("link4")[:3, 3]
+    ) / 5.0
+    np.testing.assert_allclose(robot.center_of_mass(), expected)
+
+
+def test_route_and_jacobian(robot):
+    assert robot.route_joints("link2") == ["j1", "j2"]
+    assert robot.route_joints("link4") == ["j4"]
+    assert robot.route_joints("link3") == [] and robot.route_joints("base") == []
+    robot.forward_kinematics([0.4, 0.3, -0.9])
+    J = robot.jacobian("link2")
+    assert J.shape == (6, 2)
+    p2 = robot.transform("link2")[:3, 3]
+    np.testing.assert_allclose(J[:, 0], np.r_[np.cross([0, 0, 1], p2 - [0, 0, 1]), [0, 0, 1]])
+    Rz = robot.transform("link1")[:3, :3]
+    np.testing.assert_allclose(J[:, 1], np.r_[Rz @ [1, 0, 0], [0, 0, 0]])
+    assert robot.jacobian("base").shape == (6, 0)
+
+
+def test_state_is_refreshed_after_setting_angles(robot):
+    robot.forward_kinematics([0.0, 0.0, 0.0])
+    before = robot.transform("link2")
+    robot.set_joint_angles({"j2": 0.25})  # partial update, no explicit FK call
+    after = robot.transform("link2")
+    np.testing.assert_allclose(after[:3, 3] - before[:3, 3], [0.25, 0, 0])
+    np.testing.assert_allclose(robot.joint_angles(), [0, 0.25, 0])
+
+
+def test_render_tree_shows_the_slide_picture(robot):
+    text = robot.render_tree()
+    lines = text.splitlines()
+    assert lines[0].startswith("[0] base") and "root" in lines[0]
+    assert len(lines) == 5
+    assert any("└── [" in line and "link4" in line and "j4 (continuous" in line for line in lines)
+    assert "link3" in text and "(fixed)" in text
+
+
+@pytest.mark.parametrize(
+    "bad, message",
+    [
+        ({"nope": 1.0}, "unknown joint 'nope'"),
+        ({"j3": 1.0}, "joint 'j3' is fixed"),
+        ({"j1": float("nan")}, "joint 'j1': angle nan is not finite"),
+        ({"j1": "x"}, "joint 'j1': angle 'x' is not a number"),
+        ([0.0, 1.0], "expected 3 joint angles"),
+        ([0.0, np.inf, 0.0], "joint 'j2': angle inf is not finite"),
+        (np.zeros((3, 1)), "expected 3 joint angles"),
+        (["a", "b", "c"], "joint angles must be numbers"),
+    ],
+)
+def test_bad_joint_angles_name_the_problem(robot, bad, message):
+    with pytest.raises(ValueError, match=message):
+        robot.set_joint_angles(bad)
+
+
+@pytest.mark.parametrize("call", ["transform", "jacobian", "route_joints"])
+def test_unknown_link_is_named(robot, call):
+    with pytest.raises(ValueError, match="unknown link 'ghost'"):
+        getattr(robot, call)("ghost")
+
+
+def test_massless_robot_has_no_centre_of_mass(tmp_path):
+    path = tmp_path / "light.urdf"
+    path.write_text('<robot name="light"><link name="a"/></robot>')
+    robot = load_robot(path)
+    assert robot.total_mass() == 0.0
+    with pytest.raises(ValueError, match="has no mass"):
+        robot.center_of_mass()
+
+
+def test_xacro_macro_gives_the_same_robot_as_its_expansion(tmp_path):
+    xacro_text = """<robot xmlns:xacro="http://ros.org/wiki/xacro" name="twin">
+      <xacro:macro name="leg" params="side y">
+        <link name="${side}_thigh"><inertial><mass value="0.5"/></inertial></link>
+        <joint name="${side}_hip" type="revolute">
+          <parent link="body"/><child link="${side}_thigh"/>
+          <origin xyz="0 ${y} 0" rpy="0 0 ${y}"/><axis xyz="0 1 0"/>
+          <limit lower="${-pi/2}" upper="${pi/2}"/>
+        </joint>
+      </xacro:macro>
+      <link name="body"/>
+      <xacro:leg side="l" y="0.1"/>
+      <xacro:leg side="r" y="-0.1"/>
+    </robot>"""
+    (tmp_path / "twin.urdf.xacro").write_text(xacro_text)
+    robot = load_robot(tmp_path / "twin.urdf.xacro")
+    assert robot.joint_names == ["l_hip", "r_hip"]
+    assert robot.total_mass() == pytest.approx(1.0)
+    np.testing.assert_allclose(robot.joint_limits[1], [np.pi / 2] * 2)
+    robot.forward_kinematics([0.2, -0.2])
+    np.testing.assert_allclose(robot.transform("r_thigh")[:3, 3], [0, -0.1, 0])
