@@ -1,0 +1,143 @@
+"""Robot descriptions by name: which URDF, which links are the base and the feet,
+which joints make each leg, and a nominal (knees bent, soles flat) posture.
+
+    from robots import get_robot_spec
+    spec = get_robot_spec("op3")
+    spec.urdf, spec.base_link, spec.feet["left"], spec.leg_joints["right"]
+
+Regenerate the committed URDFs from their xacro sources with
+    python -c "import robots; robots.regenerate_urdfs()"
+"""
+from __future__ import annotations
+
+import math
+import xml.dom.minidom
+from dataclasses import dataclass
+from pathlib import Path
+from types import MappingProxyType
+from typing import Mapping
+
+ROBOTS_DIR = Path(__file__).resolve().parent
+SIDES = ("left", "right")
+LEG_JOINT_SUFFIXES = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ank_pitch", "ank_roll")
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """What the benchmark needs to know about one robot (read-only)."""
+
+    name: str
+    description: str
+    urdf: Path                      # expanded URDF, the file every library loads
+    xacro: Path | None              # its xacro source, or None
+    base_link: str                  # root link; world = this link's frame
+    feet: Mapping[str, str]         # side -> sole frame (a link name)
+    leg_joints: Mapping[str, tuple[str, ...]]  # side -> joints hip_yaw ... ank_roll
+    nominal_posture: Mapping[str, float]       # joint -> angle [rad]; missing joints are 0
+
+    @property
+    def joint_names(self) -> tuple[str, ...]:
+        """All leg joints, right leg then left (the column order of the ROBOTIS C++ data)."""
+        return self.leg_joints["right"] + self.leg_joints["left"]
+
+
+def _legs(prefix_left: str, prefix_right: str) -> Mapping[str, tuple[str, ...]]:
+    return MappingProxyType({
+        side: tuple(f"{prefix}{j}" for j in LEG_JOINT_SUFFIXES)
+        for side, prefix in (("left", prefix_left), ("right", prefix_right))
+    })
+
+
+def _op3_nominal(a: float = 0.3) -> Mapping[str, float]:
+    # Bend each leg by hip pitch -a, knee +2a, ankle pitch -a about body +y; the
+    # three rotations cancel, so the sole stays parallel to the body. The joint
+    # angles carry each side's axis sign: left hip_pitch/knee axis +y, ank_pitch -y;
+    # right hip_pitch/knee -y, ank_pitch +y. Left knee > 0 and right knee < 0 when bent.
+    q = {f"{s}_{j}": 0.0 for s in "lr" for j in LEG_JOINT_SUFFIXES}
+    q.update(l_hip_pitch=-a, l_knee=2 * a, l_ank_pitch=a,
+             r_hip_pitch=a, r_knee=-2 * a, r_ank_pitch=-a)
+    return MappingProxyType(q)
+
+
+def _textbook_nominal() -> Mapping[str, float]:
+    # The start pose of the lecture's Newton-vs-LM figure: all pitch axes are +y.
+    q = {f"{s}_{j}": 0.0 for s in "lr" for j in LEG_JOINT_SUFFIXES}
+    for s in "lr":
+        q.update({f"{s}_hip_pitch": math.radians(-25.0), f"{s}_knee": math.radians(50.0),
+                  f"{s}_ank_pitch": math.radians(-25.0)})
+    return MappingProxyType(q)
+
+
+_SPECS: dict[str, RobotSpec] = {
+    spec.name: spec
+    for spec in (
+        RobotSpec(
+            name="op3",
+            description="ROBOTIS OP3 legs (2 x 6 DOF), upstream URDF geometry, C++ limits",
+            urdf=ROBOTS_DIR / "op3" / "op3_legs.urdf",
+            xacro=ROBOTS_DIR / "op3" / "op3_legs.urdf.xacro",
+            base_link="body_link",
+            feet=MappingProxyType({"left": "l_leg_end", "right": "r_leg_end"}),
+            leg_joints=_legs("l_", "r_"),
+            nominal_posture=_op3_nominal(),
+        ),
+        RobotSpec(
+            name="textbook_biped",
+            description="Kajita's chapter-2 biped: 0.3 m thigh and shank, intersecting hip/ankle axes",
+            urdf=ROBOTS_DIR / "textbook_biped" / "textbook_biped.urdf",
+            xacro=ROBOTS_DIR / "textbook_biped" / "textbook_biped.urdf.xacro",
+            base_link="BODY",
+            feet=MappingProxyType({"left": "l_foot", "right": "r_foot"}),
+            leg_joints=_legs("l_", "r_"),
+            nominal_posture=_textbook_nominal(),
+        ),
+    )
+}
+
+
+def robot_names() -> tuple[str, ...]:
+    """Names accepted by get_robot_spec, sorted."""
+    return tuple(sorted(_SPECS))
+
+
+def get_robot_spec(name: str) -> RobotSpec:
+    """The spec of robot `name`; ValueError naming the known robots otherwise."""
+    try:
+        return _SPECS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown robot {name!r}; known robots: {', '.join(robot_names())}") from None
+
+
+def expand_xacro(path: str | Path) -> str:
+    """Expand a xacro file to URDF text (includes resolve relative to the file).
+
+    xacro's own banner (which names the absolute input path) is replaced by a
+    short header naming the source relative to robots/.
+    """
+    import xacro  # imported here: only needed to (re)generate URDFs
+
+    path = Path(path).resolve()
+    doc = xacro.process_file(str(path))
+    banner = list(doc.childNodes[:4])  # xacro prepends four comment lines
+    if all(n.nodeType == n.COMMENT_NODE for n in banner) and "autogenerated by xacro" in banner[1].data:
+        for node in banner:
+            doc.removeChild(node)
+    try:
+        source = "robots/" + path.relative_to(ROBOTS_DIR).as_posix()
+    except ValueError:
+        source = path.name
+    header = xml.dom.minidom.Comment(
+        f" GENERATED from {source} by robots.registry.expand_xacro: do not edit by hand. "
+        'Regenerate: python -c "import robots; robots.regenerate_urdfs()" ')
+    doc.insertBefore(header, doc.firstChild)
+    return doc.toprettyxml(indent="  ")
+
+
+def regenerate_urdfs() -> list[Path]:
+    """Rewrite every registered URDF that has a xacro source; returns the paths written."""
+    written = []
+    for spec in _SPECS.values():
+        if spec.xacro is not None:
+            spec.urdf.write_text(expand_xacro(spec.xacro), encoding="utf-8")
+            written.append(spec.urdf)
+    return written
