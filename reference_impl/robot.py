@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import batch
 from .link import LinkData
 from .rotation import rodrigues
 from .urdf import parse_urdf, read_description
@@ -201,6 +202,15 @@ class Robot:
                 J[:3, n] = np.cross(a, target - data.p)
                 J[3:, n] = a
         return J
+
+    # -- batched (N states at once; see batch.py) ---------------------------------------
+    def forward_kinematics_batch(self, Q) -> np.ndarray:
+        """Poses of every link for Q (N, dof): (N, len(link_names), 4, 4); state untouched."""
+        return batch.forward_kinematics_batch(self, Q)
+
+    def jacobian_batch(self, Q, link: str) -> np.ndarray:
+        """Jacobians of link for Q (N, dof): (N, 6, len(route_joints(link))); state untouched."""
+        return batch.jacobian_batch(self, Q, link)
 
     # -- display ------------------------------------------------------------------------
     def render_tree(self) -> str:

@@ -1,0 +1,158 @@
+"""Singularity measures and the lecture's singular leg postures (OP3 and textbook biped)."""
+
+import numpy as np
+import pytest
+
+from reference_impl import load_robot
+from reference_impl.analytic import leg_geometry
+from reference_impl.singularity import (
+    FAMILIES, classify_leg_posture, leg_posture_distances, lu_pivots, measures,
+)
+from robots import get_robot_spec
+
+ROBOTS = ("op3", "textbook_biped")
+STRAIGHT, YAW_ROLL, ROLL_ROLL = FAMILIES
+
+
+# -- measures on matrices with known answers -------------------------------------------------
+def test_measures_of_a_known_square_matrix():
+    J = np.diag([4.0, 2.0, 0.5])
+    m = measures(J)
+    assert m["det"] == pytest.approx(4.0) and m["rank"] == 3
+    assert m["lu_min_pivot"] == pytest.approx(0.125) and m["qr_min_diag"] == pytest.approx(0.125)
+    assert m["sigma_min"] == pytest.approx(0.5) and m["condition"] == pytest.approx(8.0)
+    assert m["manipulability"] == pytest.approx(4.0)
+
+
+def test_lu_pivots_partial_pivoting():
+    A = np.array([[1e-20, 1.0], [1.0, 1.0]])  # no pivoting would give pivots 1e-20 and -1e20
+    np.testing.assert_allclose(lu_pivots(A), [1.0, 1.0])
+    rng = np.random.default_rng(0)
+    B = rng.normal(size=(6, 6))
+    assert np.prod(lu_pivots(B)) == pytest.approx(abs(np.linalg.det(B)), rel=1e-12)
+
+
+def test_measures_of_rank_deficient_and_non_square_matrices():
+    rng = np.random.default_rng(1)
+    J = rng.normal(size=(6, 6))
+    J[:, 5] = J[:, 0] - 2 * J[:, 3]  # rank 5
+    m = measures(J)
+    assert m["rank"] == 5 and m["sigma_min"] < 1e-12 and abs(m["det"]) < 1e-12
+    assert m["lu_min_pivot"] < 1e-12 and m["qr_min_diag"] < 1e-12 and m["manipulability"] < 1e-12
+    tall, wide = rng.normal(size=(6, 4)), rng.normal(size=(4, 6))
+    for K in (tall, wide):
+        mk = measures(K)
+        assert np.isnan(mk["det"]) and mk["rank"] == 4 and mk["sigma_min"] > 1e-3
+        assert mk["lu_min_pivot"] > 1e-3 and mk["qr_min_diag"] > 1e-3
+    assert measures(tall)["manipulability"] == 0.0  # JJᵀ (6×6) has rank 4
+    assert measures(wide)["manipulability"] == pytest.approx(np.sqrt(np.linalg.det(wide @ wide.T)))
+    wide[3] = wide[0] + wide[1]  # a wide matrix that loses rank in its rows
+    mw = measures(wide)
+    assert mw["rank"] == 3 and mw["lu_min_pivot"] < 1e-12 and mw["qr_min_diag"] < 1e-12
+    assert measures(np.zeros((6, 6)))["condition"] == np.inf
+
+
+@pytest.mark.parametrize("J", [np.full((6, 6), np.nan), np.zeros(6), np.zeros((0, 6))])
+def test_measures_bad_input(J):
+    with pytest.raises(ValueError, match="J"):
+        measures(J)
+
+
+# -- the lecture's postures, built from each leg's geometry ----------------------------------
+def family_postures(name, side):
+    """Leg angles (model signs) at each family, and one regular posture.
+
+    Canonical angles: yaw, roll, hip pitch θ1, knee θ2, ankle pitch θ3, ankle roll.
+    Hip-yaw/ankle-roll: the foot's x axis vertical (θ1+θ2+θ3 = π/2) with the ankle
+    under the yaw axis (L1 sin θ1 + L2 sin(θ1+θ2) = d). Hip-roll/ankle-roll: the ankle
+    at hip height in the sagittal plane (L1 cos θ1 + L2 cos(θ1+θ2) = 0), foot level.
+    """
+    geo = leg_geometry(name, side)
+    L1, L2, d = np.linalg.norm(geo.thigh), np.linalg.norm(geo.shank), geo.hip_offset
+    knee = 0.6
+    a, b = L1 + L2 * np.cos(knee), L2 * np.sin(knee)
+    t_yaw = np.arcsin(d / np.hypot(a, b)) - np.arctan2(b, a)
+    knee2 = 0.8
+    a2, b2 = L1 + L2 * np.cos(knee2), L2 * np.sin(knee2)
+    t_roll = np.arctan2(a2, b2) - np.pi
+    canonical = {
+        STRAIGHT: [0.3, 0.2, -0.4, 0.0, 0.5, -0.2],
+        YAW_ROLL: [0.2, 0.0, t_yaw, knee, np.pi / 2 - t_yaw - knee, 0.3],
+        ROLL_ROLL: [0.2, 0.3, t_roll, knee2, -t_roll - knee2, 0.0],
+        None: [0.1, 0.1, -0.3, 0.6, -0.3, 0.1],
+    }
+    return {family: np.array(q) * geo.signs for family, q in canonical.items()}
+
+
+def leg_jacobian(robot, name, side, q_leg):
+    spec = get_robot_spec(name)
+    Q = np.zeros((1, robot.dof))
+    Q[0, [robot.joint_index(j) for j in spec.leg_joints[side]]] = q_leg
+    return robot.jacobian_batch(Q, spec.feet[side])[0]
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_families_are_singular_and_classified(name, side):
+    robot = load_robot(get_robot_spec(name).urdf)
+    for family, q in family_postures(name, side).items():
+        m = measures(leg_jacobian(robot, name, side, q))
+        hits = classify_leg_posture(robot, side, q)
+        if family is None:  # bent knee, feet level: hip and ankle roll axes are parallel
+            assert m["rank"] == 6 and m["sigma_min"] > 1e-2 and m["lu_min_pivot"] > 1e-2
+            assert m["qr_min_diag"] > 1e-2 and abs(m["det"]) > 1e-4 and hits == []
+            continue
+        assert m["rank"] == 5 and m["sigma_min"] < 1e-9, family
+        assert m["lu_min_pivot"] < 1e-12 and m["qr_min_diag"] < 1e-12, family
+        assert abs(m["det"]) < 1e-15 and m["manipulability"] < 1e-15 and m["condition"] > 1e12
+        assert [hit.family for hit in hits] == [family]
+        assert hits[0].distance < 1e-12
+
+
+def test_parallel_but_offset_axes_are_not_a_singularity():
+    """At the nominal posture the hip- and ankle-roll axes are parallel yet 0.2 m apart."""
+    spec = get_robot_spec("op3")
+    robot = load_robot(spec.urdf)
+    distances = leg_posture_distances(robot, "left", dict(spec.nominal_posture))
+    assert distances[ROLL_ROLL] > 1.0 and distances[STRAIGHT] > 0.5
+    J = robot.jacobian_batch(robot.joint_vector(dict(spec.nominal_posture))[None], "l_leg_end")[0]
+    assert measures(J)["rank"] == 6
+
+
+def test_near_a_straight_knee():
+    spec = get_robot_spec("op3")
+    robot = load_robot(spec.urdf)
+    q = np.array([0.0, 0.0, -1e-4, 2e-4, 1e-4, 0.0])  # left knee 2e-4 rad from straight
+    hits = classify_leg_posture(robot, "left", q, tol=1e-3)
+    assert [h.family for h in hits] == [STRAIGHT] and hits[0].distance == pytest.approx(2e-4, rel=1e-6)
+    assert classify_leg_posture(robot, "left", q, tol=1e-5) == []
+    assert measures(leg_jacobian(robot, "op3", "left", q))["sigma_min"] < 1e-4
+
+
+def test_textbook_straight_knee_jacobian_is_singular():
+    robot = load_robot(get_robot_spec("textbook_biped").urdf)  # all zero: legs straight
+    for side, foot in (("left", "l_foot"), ("right", "r_foot")):
+        m = measures(robot.jacobian(foot))
+        assert m["rank"] == 5 and m["sigma_min"] < 1e-12 and abs(m["det"]) < 1e-15
+        assert [h.family for h in classify_leg_posture(robot, side)] == [STRAIGHT]
+
+
+def test_classifier_reads_current_state_and_leaves_it():
+    robot = load_robot(get_robot_spec("op3").urdf)
+    robot.forward_kinematics(dict(get_robot_spec("op3").nominal_posture))
+    before = robot.joint_angles()
+    assert classify_leg_posture(robot, "right") == []
+    full = np.zeros(robot.dof)
+    assert [h.family for h in classify_leg_posture(robot, "right", full)] == [STRAIGHT]
+    np.testing.assert_array_equal(robot.joint_angles(), before)
+
+
+def test_classifier_bad_input():
+    robot = load_robot(get_robot_spec("op3").urdf)
+    with pytest.raises(ValueError, match="side must be 'left' or 'right'"):
+        classify_leg_posture(robot, "up")
+    with pytest.raises(ValueError, match="unknown joint 'l_ankle'"):
+        classify_leg_posture(robot, "left", joints=["l_hip_yaw", "l_hip_roll", "l_hip_pitch",
+                                                    "l_knee", "l_ank_pitch", "l_ankle"])
+    with pytest.raises(ValueError, match="expected 12 joint angles"):
+        classify_leg_posture(robot, "left", np.zeros(5))
