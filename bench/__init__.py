@@ -1,0 +1,1 @@
+"""The benchmark suite: adapters, workloads, protocols, results and report."""

@@ -1,0 +1,70 @@
+"""Library adapters behind one interface (see base.py), and their registry.
+
+    from bench.adapters import make_adapter, available_adapters
+    adapter = make_adapter("pinocchio", "op3")     # or a RobotSpec
+    adapter.fk(q, ["l_leg_end"])                     # (1, 4, 4), reference joint order
+
+Adding a library = one new module here + one line in ADAPTERS. Importing this
+package imports no third-party kinematics library: each adapter imports its
+library in __init__ and raises AdapterUnavailable ("not installed: <lib>",
+"not run: no GPU") when it cannot run.
+"""
+
+from __future__ import annotations
+
+from .base import (Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings,
+                   NotSupported)
+from .pinocchio_adapter import PinocchioAdapter
+from .placo_adapter import PlacoAdapter
+from .pytorch_kinematics_adapter import PytorchKinematicsAdapter, PytorchKinematicsCudaAdapter
+from .reference import ReferenceAdapter
+from .reference_batched import ReferenceBatchedAdapter
+
+ADAPTERS: dict[str, type[Adapter]] = {
+    "reference": ReferenceAdapter,
+    "reference_batched": ReferenceBatchedAdapter,
+    "pinocchio": PinocchioAdapter,
+    "placo": PlacoAdapter,
+    "pytorch_kinematics_cpu": PytorchKinematicsAdapter,
+    "pytorch_kinematics_cuda": PytorchKinematicsCudaAdapter,
+}
+
+
+def make_adapter(name: str, spec, **options) -> Adapter:
+    """The adapter `name` loaded with robot `spec` (a RobotSpec or a robot name).
+
+    options go to the adapter's constructor (e.g. clik_dt for "pinocchio").
+    Raises ValueError for an unknown name, AdapterUnavailable when it cannot run here.
+    """
+    try:
+        cls = ADAPTERS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"unknown adapter {name!r}; known adapters: {', '.join(ADAPTERS)}") from None
+    if isinstance(spec, str):
+        from robots import get_robot_spec
+
+        spec = get_robot_spec(spec)
+    return cls(spec, **options)
+
+
+def unavailable_adapters() -> dict[str, str]:
+    """{name: reason} for the registered adapters that cannot run here."""
+    reasons = {name: cls.unavailable_reason() for name, cls in ADAPTERS.items()}
+    return {name: reason for name, reason in reasons.items() if reason}
+
+
+def available_adapters() -> list[str]:
+    """Names of the registered adapters whose library (and device) is present here.
+
+    Cheap: imports the libraries but loads no robot. An adapter can still raise
+    AdapterUnavailable for a particular robot (e.g. reference_batched before
+    reference_impl has its batched path).
+    """
+    missing = unavailable_adapters()
+    return [name for name in ADAPTERS if name not in missing]
+
+
+__all__ = [
+    "ADAPTERS", "Adapter", "AdapterUnavailable", "Capabilities", "IKOutcome", "IKSettings",
+    "NotSupported", "available_adapters", "make_adapter", "unavailable_adapters",
+]

@@ -1,0 +1,148 @@
+"""The lecture's reference implementation (reference_impl), recursive path.
+
+Conventions: already the suite's own (float64, root link = world, 4×4 poses,
+Jacobian rows [v; ω] about the frame origin in world axes, joints in
+Robot.joint_names order). The Robot holds its state (the lecture's LinkData),
+so fk / jacobian set q and then read the links; one Robot per adapter.
+
+Jacobian: Robot.jacobian(link) has one column per route joint; they are placed
+by name into the full 6 × n matrix (zeros off the route).
+
+IK methods:
+  * "newton", "lm", "dls": reference_impl.solve_ik(robot, link, target,
+    method=..., q0=..., max_iter=..., tol=...). It takes one tolerance; we pass
+    min(position_tol, rotation_tol) and record it. Joint limits are not enforced
+    (the result reports within_limits; capabilities.ik_joint_limits=False).
+    The loop is reference_impl's: the time limit is passed only if solve_ik
+    accepts a `time_limit` argument, otherwise max_iter alone bounds it.
+  * "analytic": the closed form of the lecture for a leg (reference_impl.analytic,
+    op3_leg_ik / textbook_leg_ik(side, target, tol)); offered only for robots
+    that have one and only for their foot frames (spec.feet). No iteration
+    (iterations 0); its success flag includes an FK check of the solution at
+    tol = min(position_tol, rotation_tol); for an unreachable target it fails
+    (q is then whatever the closed form answers).
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Sequence
+
+import numpy as np
+
+from ._common import as_configuration, as_pose, check_method, frame_list, scatter_columns, unknown_frame
+from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
+
+ITERATIVE_METHODS = ("newton", "lm", "dls")
+# robot name -> function in reference_impl.analytic: f(side, target) -> IKResult
+ANALYTIC_SOLVERS = {"op3": "op3_leg_ik", "textbook_biped": "textbook_leg_ik"}
+
+
+def analytic_solver(spec, batched: bool = False):
+    """The closed-form leg IK of spec's robot (or its _batch variant), None if there is none."""
+    name = ANALYTIC_SOLVERS.get(spec.name)
+    if name is None:
+        return None
+    try:
+        from reference_impl import analytic
+    except ImportError:
+        return None
+    return getattr(analytic, name + ("_batch" if batched else ""), None)
+
+
+def side_of(spec, frame: str) -> str:
+    """'left'/'right' for a foot frame; NotSupported for any other frame."""
+    for side, foot in spec.feet.items():
+        if foot == frame:
+            return side
+    raise NotSupported(f"analytic IK is only for the foot frames {dict(spec.feet)}, not {frame!r}")
+
+
+def full_configuration(result_q: dict, q0: np.ndarray, joint_names: Sequence[str]) -> np.ndarray:
+    """The IKResult's {joint: angle} (route joints) over q0 for the other joints."""
+    q = np.array(q0, dtype=float)
+    index = {name: i for i, name in enumerate(joint_names)}
+    for joint, angle in result_q.items():
+        q[index[joint]] = angle
+    return q
+
+
+class ReferenceAdapter(Adapter):
+    """reference_impl.Robot, one configuration at a time (the lecture's recursions)."""
+
+    name = "reference"
+    library = "humanoid-leg-kinematics-bench"
+    capabilities = Capabilities(batched=False, mass=True, ik_joint_limits=False)
+    ik_methods = ITERATIVE_METHODS + ("analytic",)
+
+    def __init__(self, spec):
+        super().__init__(spec)
+        from reference_impl import load_robot
+
+        self.robot = load_robot(spec.urdf)
+        self.joint_names = list(self.robot.joint_names)
+        if analytic_solver(spec) is None:
+            self.ik_methods = ITERATIVE_METHODS
+
+    # -- kinematics ---------------------------------------------------------------------
+    def _set(self, q) -> None:
+        self.robot.forward_kinematics(as_configuration(q, len(self.joint_names)))
+
+    def _check_frame(self, frame: str) -> None:
+        if frame not in self.robot.link_names:
+            raise unknown_frame(self.name, frame, self.robot.name)
+
+    def fk(self, q, frames: Sequence[str]) -> np.ndarray:
+        frames = frame_list(frames)
+        for frame in frames:
+            self._check_frame(frame)
+        self._set(q)
+        return np.stack([self.robot.transform(frame) for frame in frames])
+
+    def jacobian(self, q, frame: str) -> np.ndarray:
+        self._check_frame(frame)
+        self._set(q)
+        return scatter_columns(self.robot.jacobian(frame), self.robot.route_joints(frame), self.joint_names)
+
+    def total_mass(self) -> float:
+        return float(self.robot.total_mass())
+
+    def center_of_mass(self, q) -> np.ndarray:
+        self._set(q)
+        return np.asarray(self.robot.center_of_mass(), dtype=float)
+
+    # -- IK -----------------------------------------------------------------------------
+    def ik(self, target, frame: str, q0, settings: IKSettings, method: str) -> IKOutcome:
+        check_method(self, method)
+        self._check_frame(frame)
+        target = as_pose(target)
+        q0 = as_configuration(q0, len(self.joint_names))
+        if method == "analytic":
+            tol = min(settings.position_tol, settings.rotation_tol)
+            result = analytic_solver(self.spec)(side_of(self.spec, frame), target, tol=tol)
+            settings_used = f"closed form (no iteration), its FK check at tol {tol:g}"
+        else:
+            result, settings_used = self._solve_iterative(target, frame, q0, settings, method)
+        return IKOutcome(
+            q=full_configuration(result.q, q0, self.joint_names),
+            library_success=bool(result.success),
+            iterations=int(result.iterations),
+            message=result.message,
+            settings_used=settings_used,
+        )
+
+    def _solve_iterative(self, target, frame, q0, settings: IKSettings, method: str):
+        try:
+            from reference_impl import solve_ik
+        except ImportError:  # not (yet) re-exported by the package
+            from reference_impl.ik import solve_ik
+
+        tol = min(settings.position_tol, settings.rotation_tol)
+        options = dict(method=method, q0=dict(zip(self.joint_names, q0)), max_iter=settings.max_iter, tol=tol)
+        used = f"tol {tol:g} (one tolerance, min of position/rotation), max_iter {settings.max_iter}"
+        if "time_limit" in inspect.signature(solve_ik).parameters:
+            options["time_limit"] = settings.time_limit
+            used += f", time limit {settings.time_limit:g} s"
+        else:
+            used += ", no time limit (reference loop)"
+        return solve_ik(self.robot, frame, target, **options), used
