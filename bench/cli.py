@@ -1,0 +1,381 @@
+"""`python -m bench`: run the benchmark steps and write results/.
+
+    python -m bench run [--full] [--robots op3 ...] [--libraries pinocchio ...] [--out results]
+    python -m bench report [--out results]
+    python -m bench conformance | timing | ik | lecture  [same options]   (one step)
+
+`run` does every step of STEPS in order; a step that fails is reported and
+the others still run (exit status 1). Each step prints its elapsed time; the
+long ones show progress. A step is one line of STEPS: a name, the function
+"module:function" (imported only when the step runs, so `report` never
+imports torch), and a help text. The function takes the RunContext and
+returns the paths it wrote.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import shutil
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+PROJECT_ROOT = Path(__file__).resolve().parents[1]
+RUNS_FLOAT_FORMAT = "%.10g"  # per-solve errors and times: 10 significant digits are plenty
+DEFAULT_SEED = 20240601
+
+
+# -- profiles: every size and budget of a run, as data ---------------------------------
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Sizes and budgets of one run profile."""
+
+    name: str
+    conformance_configs: int
+    ik_reachable: int  # targets per library/method/start policy/tolerance profile
+    ik_near_singular: int  # per near-singular family
+    ik_unreachable: int
+    ik_tolerance_profiles: tuple[str, ...]
+    ik_time_limit: float  # s per solve
+    ik_robots: tuple[str, ...] | None  # None: every requested robot
+    timing_robots: tuple[str, ...] | None
+    timing_budget_s: float  # measuring time per benchmark
+    timing_min_rounds: int
+    timing_max_rounds: int
+    batch_sizes: tuple[int, ...] = (1, 100, 10_000)
+    ik_runs_file: str = "ik_runs.csv"  # the full profile's per-solve table is gzip-compressed (~10x)
+
+    @property
+    def quick(self) -> bool:
+        return self.name == "quick"
+
+
+PROFILES = {
+    "quick": Profile(
+        name="quick",
+        conformance_configs=200,
+        ik_reachable=1000,
+        ik_near_singular=50,
+        ik_unreachable=50,
+        ik_tolerance_profiles=("default",),
+        ik_time_limit=1.0,
+        ik_robots=("op3",),
+        timing_robots=("op3",),
+        timing_budget_s=0.2,
+        timing_min_rounds=3,
+        timing_max_rounds=1000,
+    ),
+    "full": Profile(
+        name="full",
+        conformance_configs=2000,
+        ik_reachable=10_000,
+        ik_near_singular=1000,
+        ik_unreachable=1000,
+        ik_tolerance_profiles=("strict", "default", "loose"),
+        ik_time_limit=1.0,
+        ik_robots=None,
+        timing_robots=None,
+        timing_budget_s=1.0,
+        timing_min_rounds=5,
+        timing_max_rounds=10_000,
+        ik_runs_file="ik_runs.csv.gz",
+    ),
+}
+
+
+@dataclass
+class RunContext:
+    """What every step gets: where to write, which profile, robots, libraries and seed."""
+
+    out: Path
+    profile: Profile
+    robots: tuple[str, ...]
+    libraries: tuple[str, ...]
+    seed: int
+    resume: bool = False
+    robots_given: bool = False  # --robots on the command line overrides the profile's per-step robots
+    progress_stream: object = field(default_factory=lambda: sys.stderr, repr=False)
+
+    def robots_for(self, per_step: tuple[str, ...] | None) -> tuple[str, ...]:
+        if self.robots_given or per_step is None:
+            return self.robots
+        return tuple(r for r in self.robots if r in per_step)
+
+    def metadata(self, step: str, **extra) -> dict:
+        from .results import run_metadata
+
+        return run_metadata(seed=self.seed, profile=self.profile.name, step=step,
+                            extra={"robots": list(self.robots), "libraries": list(self.libraries), **extra})
+
+
+class ProgressLine:
+    """One updating status line (\\r on a terminal, a line every 10 s otherwise)."""
+
+    def __init__(self, step: str, stream=None):
+        self.step, self.stream = step, stream or sys.stderr
+        self.start = time.perf_counter()
+        self.last = 0.0
+        self.tty = hasattr(stream, "isatty") and stream.isatty()
+
+    def __call__(self, done: int, total: int, label: str) -> None:
+        now = time.perf_counter()
+        if now - self.last < (0.2 if self.tty else 10.0) and done < total:
+            return
+        self.last = now
+        text = f"[{self.step}] {done}/{total} {label}  {now - self.start:.0f} s"
+        if self.tty:
+            print("\r" + text.ljust(100)[:120], end="", file=self.stream, flush=True)
+        else:
+            print(text, file=self.stream, flush=True)
+
+    def close(self) -> None:
+        if self.tty:
+            print(file=self.stream, flush=True)
+
+
+# -- steps -------------------------------------------------------------------------------
+
+
+def step_conformance(ctx: RunContext) -> list[Path]:
+    """Every library against every other on random configurations → conformance.csv."""
+    import pandas as pd
+
+    from robots import get_robot_spec
+
+    from .conformance import run_conformance
+    from .results import write_table
+    from .workloads import WorkloadSpec, generate
+
+    tables = []
+    for robot in ctx.robots:
+        spec = get_robot_spec(robot)
+        Q = generate(WorkloadSpec("random_configs", robot, ctx.profile.conformance_configs, ctx.seed)).q
+        tables.append(run_conformance(spec, list(ctx.libraries), Q, list(spec.feet.values())))
+        print(f"[conformance] {robot}: {len(Q)} configurations, {len(tables[-1])} rows", file=ctx.progress_stream)
+    path = ctx.out / "conformance.csv"
+    write_table(pd.concat(tables, ignore_index=True), path,
+                ctx.metadata("conformance", n_configs=ctx.profile.conformance_configs))
+    return [path]
+
+
+def step_timing(ctx: RunContext) -> list[Path]:
+    """pytest-benchmark over bench/timing in a subprocess → timing.csv (+ the raw JSON)."""
+    from .results import atomic_write_text, write_summary
+    from .timing.config import ENV_VAR, TimingConfig
+    from .timing_results import load_timing, machine_info
+
+    robots = ctx.robots_for(ctx.profile.timing_robots)
+    work = ctx.out / ".tmp-timing"
+    work.mkdir(parents=True, exist_ok=True)
+    raw, status = work / "benchmark.json", work / "status.json"
+    for stale in (raw, status):
+        stale.unlink(missing_ok=True)
+    config = TimingConfig(
+        robots=robots, libraries=ctx.libraries, batch_sizes=ctx.profile.batch_sizes,
+        budget_s=ctx.profile.timing_budget_s, min_rounds=ctx.profile.timing_min_rounds,
+        max_rounds=ctx.profile.timing_max_rounds, seed=ctx.seed, status_file=str(status),
+    )
+    command = [
+        sys.executable, "-m", "pytest", "bench/timing", "-p", "no:cacheprovider",
+        "-o", "python_files=bench_*.py", "--benchmark-disable-gc", f"--benchmark-json={raw}",
+        "--benchmark-columns=median,iqr,rounds,iterations", "--benchmark-sort=fullname", "-q",
+    ]  # fmt: skip
+    print(f"[timing] {' '.join(command[2:])}", file=ctx.progress_stream, flush=True)
+    env = {**_environ(), ENV_VAR: config.to_env()}
+    completed = subprocess.run(command, cwd=PROJECT_ROOT, env=env)
+    # pytest exit 1 = some cases failed: they are error rows. Anything else without JSON is fatal.
+    if not raw.is_file():
+        raise RuntimeError(f"pytest-benchmark wrote no JSON (pytest exit status {completed.returncode})")
+    frame = load_timing(raw, status)
+    csv = ctx.out / "timing.csv"
+    meta = ctx.metadata("timing", timing_config=json.loads(config.to_env()), pytest_exit_status=completed.returncode,
+                        machine_info=machine_info(raw))
+    write_summary(frame, csv, meta)
+    raw_out = atomic_write_text(ctx.out / "timing_pytest_benchmark.json", raw.read_text(encoding="utf-8"))
+    for path in (raw, status):
+        path.unlink(missing_ok=True)
+    work.rmdir()
+    return [csv, raw_out]
+
+
+def step_ik(ctx: RunContext) -> list[Path]:
+    """The IK protocol on every workload → ik_runs.csv (per solve) and ik_summary.csv."""
+    import pandas as pd
+
+    from .adapters import make_adapter
+    from .ik_protocol import RUN_COLUMNS, IKProtocolSettings, group_id, run_ik_protocol, summarize_runs
+    from .results import write_summary, write_table
+    from .workloads import START_POLICIES, TARGET_FAMILIES, WorkloadSpec, generate
+
+    profile = ctx.profile
+    settings = IKProtocolSettings(profiles=profile.ik_tolerance_profiles, time_limit=profile.ik_time_limit)
+    sizes = {"reachable": profile.ik_reachable, "unreachable": profile.ik_unreachable}
+    runs_csv, summary_csv = ctx.out / profile.ik_runs_file, ctx.out / "ik_summary.csv"
+    checkpoints = ctx.out / ".tmp-checkpoint"  # one CSV per finished group, each written atomically
+    previous = _previous_runs(runs_csv, checkpoints, ctx) if ctx.resume else None
+
+    def save_group(rows):
+        write_table(pd.DataFrame(rows), checkpoints / f"{group_id(rows[0])}.csv", {"step": "ik checkpoint"},
+                    RUNS_FLOAT_FORMAT)
+
+    finished, status_rows = [], []
+    for robot in ctx.robots_for(profile.ik_robots):
+        workloads = [generate(WorkloadSpec(family, robot, sizes.get(family, profile.ik_near_singular), ctx.seed))
+                     for family in TARGET_FAMILIES]
+        libraries = {name: (lambda name=name, robot=robot: make_adapter(name, robot)) for name in ctx.libraries}
+        progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
+        runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,
+                                       progress=progress, previous=previous, on_group_done=save_group)
+        progress.close()
+        finished.append(runs)
+        status_rows += status
+    runs = pd.concat(finished, ignore_index=True) if finished else pd.DataFrame(columns=list(RUN_COLUMNS))
+    meta = ctx.metadata("ik", ik_settings=settings.__dict__ | {"profiles": list(settings.profiles)},
+                        workload_sizes={**sizes, "near_singular (each family)": profile.ik_near_singular})
+    write_table(runs, runs_csv, meta, RUNS_FLOAT_FORMAT)
+    write_summary(summarize_runs(runs, settings, status_rows), summary_csv, meta)
+    shutil.rmtree(checkpoints, ignore_errors=True)
+    return [runs_csv, summary_csv]
+
+
+def _previous_runs(runs_csv: Path, checkpoints: Path, ctx: RunContext):
+    """Rows to resume from: the last complete ik_runs file, then the checkpoints (later wins)."""
+    import pandas as pd
+
+    from .ik_protocol import RUN_TEXT_COLUMNS
+    from .results import read_table
+
+    sources = ([runs_csv] if runs_csv.is_file() else []) + sorted(checkpoints.glob("*.csv"))
+    if not sources:
+        return None
+    previous = pd.concat([read_table(p, text_columns=RUN_TEXT_COLUMNS) for p in sources], ignore_index=True)
+    print(f"[ik] resuming: {len(previous)} solves from {len(sources)} file(s)", file=ctx.progress_stream)
+    return previous
+
+
+def _environ() -> dict:
+    import os
+
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(PROJECT_ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    return env
+
+
+@dataclass(frozen=True)
+class Step:
+    name: str
+    target: str  # "module:function(ctx) -> list[Path]", imported when the step runs
+    help: str
+
+
+STEPS = (
+    Step("conformance", "bench.cli:step_conformance", "every library against every other (conformance.csv)"),
+    Step("timing", "bench.cli:step_timing", "pytest-benchmark FK/Jacobian/IK/batch timings (timing.csv)"),
+    Step("ik", "bench.cli:step_ik", "IK protocol over the workloads (ik_runs.csv, ik_summary.csv)"),
+    Step("lecture", "bench.lecture:run_step", "the lecture's experiments and figures"),
+    Step("report", "bench.report:run_step", "REPORT.md and plots from the CSVs"),
+)
+
+
+def _resolve(step: Step):
+    """The step's function, or None when its module is not written yet."""
+    module, _, function = step.target.partition(":")
+    try:
+        return getattr(importlib.import_module(module), function)
+    except ModuleNotFoundError as exc:
+        if exc.name and module.startswith(exc.name):
+            return None
+        raise
+    except AttributeError:
+        return None
+
+
+def run_steps(ctx: RunContext, steps) -> int:
+    """Run steps in order; print elapsed time per step; 1 if any failed."""
+    failed = []
+    total = time.perf_counter()
+    for step in steps:
+        start = time.perf_counter()
+        print(f"== {step.name}: {step.help}", file=ctx.progress_stream, flush=True)
+        function = _resolve(step)
+        if function is None:
+            print(f"== {step.name}: skipped ({step.target} not available yet)", file=ctx.progress_stream)
+            continue
+        try:
+            written = function(ctx) or []
+        except KeyboardInterrupt:
+            print(f"\n== {step.name}: interrupted; files already written are complete", file=ctx.progress_stream)
+            raise
+        except Exception as exc:  # noqa: BLE001 - one failing step must not stop the others
+            import traceback
+
+            traceback.print_exc()
+            failed.append(step.name)
+            print(f"== {step.name}: FAILED after {time.perf_counter() - start:.1f} s: {exc}", file=ctx.progress_stream)
+            continue
+        names = ", ".join(str(Path(p).relative_to(ctx.out)) if Path(p).is_relative_to(ctx.out) else str(p)
+                          for p in written)
+        print(f"== {step.name}: done in {time.perf_counter() - start:.1f} s  {names}", file=ctx.progress_stream)
+    print(f"== total {time.perf_counter() - total:.1f} s" + (f"; failed: {', '.join(failed)}" if failed else ""),
+          file=ctx.progress_stream)
+    return 1 if failed else 0
+
+
+# -- command line ------------------------------------------------------------------------
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n\n")[0])
+    common = argparse.ArgumentParser(add_help=False)
+    common.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: ./results)")
+    common.add_argument("--full", action="store_true", help="the full profile (default: quick)")
+    common.add_argument("--robots", nargs="+", metavar="ROBOT", help="robots (default: all; quick runs "
+                        "timing and IK on op3 only unless robots are given)")
+    common.add_argument("--libraries", nargs="+", metavar="LIB", help="adapter names (default: all registered; "
+                        "unavailable ones give 'not run' rows)")
+    common.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"workload seed (default {DEFAULT_SEED})")
+    common.add_argument("--resume", action="store_true", help="ik: reuse finished groups of an interrupted run")
+    sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("run", parents=[common], help="every step: " + ", ".join(s.name for s in STEPS))
+    for step in STEPS:
+        sub.add_parser(step.name, parents=[common], help=step.help)
+    return parser
+
+
+def _context(args) -> RunContext:
+    from robots import robot_names
+
+    from .adapters import ADAPTERS
+
+    for kind, given, known in (("robot", args.robots, robot_names()), ("library", args.libraries, tuple(ADAPTERS))):
+        unknown = sorted(set(given or ()) - set(known))
+        if unknown:
+            raise SystemExit(f"unknown {kind}(s) {unknown}; known: {', '.join(known)}")
+    return RunContext(
+        out=args.out.resolve(),
+        profile=PROFILES["full" if args.full else "quick"],
+        robots=tuple(args.robots or robot_names()),
+        libraries=tuple(args.libraries or ADAPTERS),
+        seed=args.seed,
+        resume=args.resume,
+        robots_given=bool(args.robots),
+    )
+
+
+def main(argv=None) -> int:
+    args = _parser().parse_args(argv)
+    ctx = _context(args)
+    ctx.out.mkdir(parents=True, exist_ok=True)
+    steps = STEPS if args.command == "run" else [s for s in STEPS if s.name == args.command]
+    print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, seed {ctx.seed}, out {ctx.out}",
+          file=ctx.progress_stream)
+    try:
+        return run_steps(ctx, steps)
+    except KeyboardInterrupt:
+        return 130

@@ -1,0 +1,448 @@
+"""The IK protocol (TRAC-IK / qpbenchmark style).
+
+For every library × IK method × workload × start policy × tolerance profile,
+each target is solved once with that profile's stopping tolerance (as
+qpbenchmark solves per profile) and judged independently:
+
+* success = the returned angles are finite, inside the joint limits (to
+  `joint_limit_tol`), their reference-FK pose meets the profile's position
+  and rotation tolerances, and the solve took at most the time limit. The
+  library's own flag is recorded beside it, never trusted.
+* a library that raises, returns NaN or a wrong shape, or takes longer than
+  the time limit gives a failure row; the run goes on.
+* hang protection: every solve runs in a worker thread (`SolveWorker`) and
+  its time is measured there. If the call has not returned `hang_grace_s`
+  after the time limit, it is abandoned ("time limit (abandoned)"), the
+  adapter is rebuilt from its factory in a fresh worker, and after
+  `abort_after_hangs` hangs in a row the rest of that library/method is
+  recorded as skipped. Failures are charged the time limit.
+  A thread cannot be killed: an abandoned call that spins keeps using a CPU
+  (reported as the metric `abandoned_calls_running`), and a call that holds
+  the GIL forever would block the whole run.
+
+run_ik_protocol returns the per-solve rows (RUN_COLUMNS, → ik_runs.csv);
+summarize_runs turns them into the long schema (→ ik_summary.csv).
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from functools import partial
+
+import numpy as np
+import pandas as pd
+
+from reference_impl.rotation import rotation_angle
+
+from .adapters.base import AdapterUnavailable, IKSettings
+from .results import STATUS_OK, adapter_library_version, summary_frame, summary_row
+from .workloads import Workload, reference_robot, start_configurations
+
+
+@dataclass(frozen=True)
+class ToleranceProfile:
+    """Named success thresholds (also the stopping tolerance handed to the library)."""
+
+    name: str
+    position_tol: float  # m
+    rotation_tol: float  # rad
+
+
+TOLERANCE_PROFILES = {
+    p.name: p
+    for p in (
+        ToleranceProfile("strict", 1e-9, 1e-9),
+        ToleranceProfile("default", 1e-5, 1e-5),
+        ToleranceProfile("loose", 5e-3, 5e-2),
+    )
+}
+
+
+@dataclass(frozen=True)
+class IKProtocolSettings:
+    """Everything that decides an IK run besides the workloads (recorded in metadata)."""
+
+    profiles: tuple[str, ...] = ("default",)
+    time_limit: float = 1.0  # s per solve
+    max_iter: int = 100
+    joint_limit_tol: float = 1e-6  # rad beyond a limit still counted as inside
+    hang_grace_s: float = 1.0  # wait this long after the time limit before abandoning a call
+    abort_after_hangs: int = 3  # consecutive abandoned calls before a library/method is skipped
+    sgm_shift_s: float = 1e-5  # shift of the shifted geometric mean of times (10 µs)
+
+    def __post_init__(self):
+        unknown = [p for p in self.profiles if p not in TOLERANCE_PROFILES]
+        if unknown:
+            raise ValueError(f"unknown tolerance profile(s) {unknown}; known: {list(TOLERANCE_PROFILES)}")
+        if self.time_limit <= 0 or self.max_iter < 1:
+            raise ValueError("time_limit must be > 0 and max_iter ≥ 1")
+
+
+# Failure kinds, most decisive first; a solve gets the first that applies.
+FAILURE_KINDS = ("skipped", "time_limit", "exception", "bad_output", "non_finite", "accuracy", "joint_limits")
+
+RUN_COLUMNS = (
+    "library", "library_version", "robot", "method", "workload", "start_policy", "profile",
+    "target_index", "frame", "seed", "workload_size", "position_tol", "rotation_tol",
+    "time_limit", "success", "failure_kind", "failure", "returned", "library_success",
+    "flag_correct", "position_error", "rotation_error", "limit_violation", "time_s",
+    "charged_time_s", "iterations", "measure", "message", "settings_used",
+)  # fmt: skip
+RUN_TEXT_COLUMNS = (
+    "library", "library_version", "robot", "method", "workload", "start_policy", "profile",
+    "frame", "failure_kind", "failure", "message", "settings_used",
+)  # fmt: skip
+# One IK group: the key under which a resumed run reuses earlier rows.
+GROUP_KEY = ("library", "robot", "method", "workload", "start_policy", "profile", "seed",
+             "workload_size", "time_limit")  # fmt: skip
+
+AdapterFactory = Callable[[], object]
+Progress = Callable[[int, int, str], None]
+
+
+# -- judging ------------------------------------------------------------------------------
+
+
+def judge(robot, q, frame: str, target: np.ndarray, profile: ToleranceProfile, joint_limit_tol: float) -> dict:
+    """Independent check of returned angles q by the reference FK and the joint limits."""
+    q = np.asarray(q, dtype=float)
+    if q.shape != (robot.dof,):
+        return {"failure_kind": "bad_output", "failure": f"bad output: q has shape {q.shape}, expected ({robot.dof},)"}
+    if not np.all(np.isfinite(q)):
+        return {"failure_kind": "non_finite", "failure": "non-finite q"}
+    lower, upper = robot.joint_limits
+    violation = float(max(0.0, np.max(lower - q), np.max(q - upper)))
+    robot.forward_kinematics(q)
+    T = robot.transform(frame)
+    position_error = float(np.linalg.norm(T[:3, 3] - target[:3, 3]))
+    rotation_error = rotation_angle(T[:3, :3], target[:3, :3])
+    misses = [
+        name
+        for name, error, tol in (
+            ("position", position_error, profile.position_tol),
+            ("rotation", rotation_error, profile.rotation_tol),
+        )
+        if not error <= tol
+    ]
+    verdict = {"position_error": position_error, "rotation_error": rotation_error, "limit_violation": violation}
+    if misses:
+        verdict.update(failure_kind="accuracy", failure=f"{' and '.join(misses)} error above {profile.name} tolerance")
+    elif violation > joint_limit_tol:
+        verdict.update(failure_kind="joint_limits", failure=f"joint limits violated by {violation:.3g} rad")
+    return verdict
+
+
+# -- hang-protected solving ---------------------------------------------------------------
+
+
+class SolveHung(Exception):
+    """The call did not return within its deadline and was abandoned."""
+
+
+class SolveWorker:
+    """Runs adapter.ik in a daemon thread so a call that never returns can be abandoned.
+
+    The time of each call is measured inside the worker, around adapter.ik only.
+    """
+
+    def __init__(self, adapter):
+        self.adapter = adapter
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._results: queue.SimpleQueue = queue.SimpleQueue()
+        self.thread = threading.Thread(target=self._serve, daemon=True, name=f"ik-{getattr(adapter, 'name', '?')}")
+        self.thread.start()
+
+    def _serve(self) -> None:
+        while True:
+            job = self._jobs.get()
+            if job is None:
+                return
+            start = time.perf_counter()
+            try:
+                outcome, error = self.adapter.ik(*job), None
+            except BaseException as exc:  # noqa: BLE001 - anything a library raises is a failure row
+                outcome, error = None, exc
+            self._results.put((outcome, error, time.perf_counter() - start))
+
+    def solve(self, target, frame, q0, settings, method, wait_s: float):
+        """(outcome, exception, elapsed) of one call; SolveHung past wait_s."""
+        self._jobs.put((target, frame, q0, settings, method))
+        try:
+            return self._results.get(timeout=wait_s)
+        except queue.Empty:
+            raise SolveHung from None
+
+    def close(self) -> None:
+        self._jobs.put(None)
+
+
+class _LibraryRunner:
+    """One library: its worker, rebuilt after a hang, and its hang bookkeeping."""
+
+    def __init__(self, name: str, factory: AdapterFactory, settings: IKProtocolSettings):
+        self.name, self.factory, self.settings = name, factory, settings
+        self.worker = SolveWorker(factory())
+        self.version = getattr(self.worker.adapter, "version", "")
+        self.abandoned: list[threading.Thread] = []
+        self.hangs_in_a_row: dict[str, int] = {}
+
+    def skipped(self, method: str) -> bool:
+        return self.hangs_in_a_row.get(method, 0) >= self.settings.abort_after_hangs
+
+    def solve(self, target, frame, q0, ik_settings, method):
+        try:
+            result = self.worker.solve(
+                target, frame, q0, ik_settings, method, self.settings.time_limit + self.settings.hang_grace_s
+            )
+        except SolveHung:
+            self.hangs_in_a_row[method] = self.hangs_in_a_row.get(method, 0) + 1
+            self.abandoned.append(self.worker.thread)
+            self.worker = SolveWorker(self.factory())  # the old one is still inside the call
+            raise
+        self.hangs_in_a_row[method] = 0
+        return result
+
+    def still_running(self) -> int:
+        return sum(thread.is_alive() for thread in self.abandoned)
+
+    def close(self) -> None:
+        self.worker.close()
+
+
+def _solve_row(runner: _LibraryRunner, method, robot, workload: Workload, i, q0, profile, settings) -> dict:
+    """Solve target i of workload and judge it: one row of RUN_COLUMNS (minus the group keys)."""
+    target, frame = workload.targets[i], workload.frames[i]
+    row = {"target_index": i, "frame": frame, "returned": False, "library_success": False, "iterations": -1}
+    row["measure"] = float(workload.measure[i]) if workload.measure is not None else float("nan")
+    limit = settings.time_limit
+    if runner.skipped(method):
+        row.update(failure_kind="skipped", time_s=float("nan"),
+                   failure=f"skipped: {settings.abort_after_hangs} calls in a row did not return")
+        return row
+    ik_settings = IKSettings(profile.position_tol, profile.rotation_tol, settings.max_iter, limit)
+    try:
+        outcome, error, elapsed = runner.solve(target.copy(), frame, q0.copy(), ik_settings, method)
+    except SolveHung:
+        row.update(failure_kind="time_limit", time_s=float("nan"),
+                   failure=f"time limit (abandoned: no return after {limit + settings.hang_grace_s:g} s)")
+        return row
+    row["time_s"] = elapsed
+    if error is not None:
+        row.update(failure_kind="exception", failure=f"exception: {type(error).__name__}: {error}"[:300])
+        return row
+    row.update(returned=True, library_success=bool(getattr(outcome, "library_success", False)))
+    row.update(iterations=int(getattr(outcome, "iterations", -1)), message=str(getattr(outcome, "message", ""))[:200],
+               settings_used=str(getattr(outcome, "settings_used", "")))
+    try:
+        q = np.asarray(outcome.q, dtype=float)
+    except (AttributeError, TypeError, ValueError) as exc:
+        row.update(failure_kind="bad_output", failure=f"bad output: {exc}"[:300])
+        return row
+    row.update(judge(robot, q, frame, target, profile, settings.joint_limit_tol))
+    if elapsed > limit and row.get("failure_kind", "") in ("", "accuracy", "joint_limits"):
+        row.update(failure_kind="time_limit", failure=f"time limit: took {elapsed:.3g} s > {limit:g} s")
+    return row
+
+
+def _finish_rows(rows: list[dict], keys: dict, settings: IKProtocolSettings, profile: ToleranceProfile) -> list[dict]:
+    """Add the group keys and the derived columns (success, flag_correct, charged time)."""
+    out = []
+    for row in rows:
+        row = {**keys, "position_tol": profile.position_tol, "rotation_tol": profile.rotation_tol,
+               "time_limit": settings.time_limit, **row}
+        row.setdefault("failure_kind", "")
+        row.setdefault("failure", "")
+        row["success"] = row["failure_kind"] == ""
+        row["flag_correct"] = float(row["library_success"] == row["success"]) if row["returned"] else float("nan")
+        row["charged_time_s"] = row["time_s"] if row["success"] else settings.time_limit
+        out.append({column: row.get(column, "" if column in RUN_TEXT_COLUMNS else float("nan"))
+                    for column in RUN_COLUMNS})
+    return out
+
+
+def _group_key(row: dict) -> tuple:
+    """GROUP_KEY values, normalised so that rows read back from CSV match live ones."""
+    return tuple(repr(float(row[k])) if k == "time_limit" else str(int(row[k])) if k in ("seed", "workload_size")
+                 else str(row[k]) for k in GROUP_KEY)
+
+
+def group_id(row: dict) -> str:
+    """A short stable name of a row's group (checkpoint file names)."""
+    import hashlib
+
+    return hashlib.sha1("|".join(_group_key(row)).encode()).hexdigest()[:16]
+
+
+def run_ik_protocol(
+    robot_name: str,
+    libraries: dict[str, AdapterFactory],
+    workloads: Sequence[Workload],
+    start_policies: Sequence[str],
+    settings: IKProtocolSettings,
+    seed: int,
+    progress: Progress | None = None,
+    previous: pd.DataFrame | None = None,
+    on_group_done: Callable[[list[dict]], None] | None = None,
+) -> tuple[pd.DataFrame, list[dict]]:
+    """Run every library/method on every workload, start policy and profile.
+
+    libraries: {adapter name: factory returning a fresh adapter}. Returns
+    (per-solve rows as a DataFrame of RUN_COLUMNS, summary status rows for
+    libraries that could not run). previous: rows of an earlier run to resume
+    from (complete groups with the same GROUP_KEY are reused, not solved
+    again); on_group_done(rows of the group) is called after each newly solved
+    group (checkpoints).
+    """
+    done: dict[tuple, dict[int, dict]] = {}
+    if previous is not None and len(previous):
+        for record in previous.to_dict("records"):  # a target solved twice: the later row wins
+            done.setdefault(_group_key(record), {})[int(record["target_index"])] = record
+    done = {key: [group[i] for i in sorted(group)] for key, group in done.items()}
+    starts = {(policy, len(w)): start_configurations(robot_name, policy, len(w), seed)
+              for policy in start_policies for w in workloads}
+    groups = [(w, policy, TOLERANCE_PROFILES[p]) for w in workloads for policy in start_policies
+              for p in settings.profiles]
+    total = sum(len(w) for w, _, _ in groups)
+    rows: list[dict] = []
+    status_rows: list[dict] = []
+    for name, factory in libraries.items():
+        runner = _open_runner(name, factory, settings, robot_name, status_rows)
+        if runner is None:
+            continue
+        try:
+            methods = tuple(getattr(runner.worker.adapter, "ik_methods", ()))
+            if not methods:
+                status_rows.append(_status_row(name, runner.version, robot_name, "not supported: no IK"))
+            for method in methods:
+                solved = 0
+                for workload, policy, profile in groups:
+                    keys = {"library": name, "library_version": runner.version, "robot": robot_name,
+                            "method": method, "workload": workload.spec.family, "start_policy": policy,
+                            "profile": profile.name, "seed": workload.spec.seed, "workload_size": len(workload)}
+                    group = done.get(_group_key({**keys, "time_limit": settings.time_limit}), [])
+                    if len(group) != len(workload):  # not run before, or incomplete
+                        label = f"{name}/{method} {workload.spec.family} {policy} {profile.name}"
+                        report = partial(_report, progress, solved, total, label) if progress else None
+                        group = _run_group(runner, method, workload, starts[(policy, len(workload))], profile,
+                                           settings, keys, report)
+                        if on_group_done:
+                            on_group_done(group)
+                    solved += len(workload)
+                    rows.extend(group)
+                if runner.still_running():
+                    status_rows.append(summary_row(
+                        library=name, library_version=runner.version, robot=robot_name, operation="ik",
+                        method=method, metric="abandoned_calls_running", value=runner.still_running(),
+                        unit="count", note="abandoned calls still running: later times may be perturbed"))
+        finally:
+            runner.close()
+    return pd.DataFrame(rows, columns=list(RUN_COLUMNS)), status_rows
+
+
+def _report(progress: Progress, base: int, total: int, label: str, done: int) -> None:
+    progress(base + done, total, label)
+
+
+def _run_group(runner, method, workload, Q0, profile, settings, keys, report) -> list[dict]:
+    """Every target of one workload from its start configurations Q0, judged."""
+    robot = reference_robot(keys["robot"])
+    group = []
+    for i in range(len(workload)):
+        group.append(_solve_row(runner, method, robot, workload, i, Q0[i], profile, settings))
+        if report:
+            report(i + 1)
+    return _finish_rows(group, keys, settings, profile)
+
+
+def _open_runner(name, factory, settings, robot_name, status_rows) -> _LibraryRunner | None:
+    """A runner for the library, or None after recording why it cannot run."""
+    try:
+        return _LibraryRunner(name, factory, settings)
+    except AdapterUnavailable as exc:
+        reason = str(exc)
+    except Exception as exc:  # noqa: BLE001 - a broken adapter is a row, not a crash
+        reason = f"error: {type(exc).__name__}: {exc}"[:300]
+    status_rows.append(_status_row(name, adapter_library_version(name), robot_name, reason))
+    return None
+
+
+def _status_row(library, version, robot, status) -> dict:
+    """The summary row of a library that produced no solves (status says why)."""
+    return summary_row(library=library, library_version=version, robot=robot, operation="ik",
+                       metric="success_rate", value=float("nan"), unit="%", status=status)
+
+
+# -- summary ------------------------------------------------------------------------------
+
+
+def shifted_geometric_mean(times: Iterable[float], shift: float) -> float:
+    """exp(mean(log(t + shift))) − shift (qpbenchmark's robust mean of times)."""
+    t = np.asarray(list(times), dtype=float)
+    return float(np.exp(np.mean(np.log(t + shift))) - shift) if t.size else float("nan")
+
+
+def _percent(mask) -> float:
+    mask = np.asarray(mask, dtype=float)
+    mask = mask[~np.isnan(mask)]
+    return float(100.0 * mask.mean()) if mask.size else float("nan")
+
+
+def _group_metrics(group: pd.DataFrame, settings: IKProtocolSettings) -> list[tuple[str, float, str]]:
+    """(metric, value, unit) of one library/method/workload/start/profile group."""
+    returned = group[group["returned"].astype(bool)]
+    claimed, passed = returned["library_success"].astype(bool), returned["success"].astype(bool)
+    finite = returned.dropna(subset=["position_error"])
+    measured = group["time_s"].dropna()
+    metrics = [
+        ("n_solves", len(group), "count"),
+        ("success_rate", _percent(group["success"].astype(bool)), "%"),
+        ("flag_agreement", _percent(returned["flag_correct"].astype(float)), "%"),
+        ("flag_false_success", _percent(claimed & ~passed), "%"),
+        ("flag_false_failure", _percent(~claimed & passed), "%"),
+        ("time_median", float(measured.median()) if len(measured) else float("nan"), "s"),
+        ("time_p95", float(measured.quantile(0.95)) if len(measured) else float("nan"), "s"),
+        ("time_sgm", shifted_geometric_mean(group["charged_time_s"], settings.sgm_shift_s), "s"),
+        ("limit_violation_rate", _percent(finite["limit_violation"] > settings.joint_limit_tol), "%"),
+        ("limit_violation_max", float(finite["limit_violation"].max()) if len(finite) else float("nan"), "rad"),
+    ]
+    for column, unit in (("position_error", "m"), ("rotation_error", "rad")):
+        for label, q in (("p50", 0.5), ("p95", 0.95), ("max", 1.0)):
+            value = float(finite[column].quantile(q)) if len(finite) else float("nan")
+            metrics.append((f"{column}_{label}", value, unit))
+    kinds = group["failure_kind"].fillna("")
+    metrics += [(f"failure_{kind}", _percent(kinds == kind), "%") for kind in FAILURE_KINDS]
+    return metrics
+
+
+def summarize_runs(runs: pd.DataFrame, settings: IKProtocolSettings, status_rows: Sequence[dict] = ()) -> pd.DataFrame:
+    """Per-solve rows → long-schema summary; time_sgm_normalized is each group's
+    shifted geometric mean over the best of the same robot/workload/start/profile."""
+    rows = list(status_rows)
+    by = ["library", "library_version", "robot", "method", "workload", "start_policy", "profile"]
+    sgm: dict[tuple, float] = {}
+    for key, group in runs.groupby(by, sort=False, dropna=False):
+        fields = dict(zip(by, key))
+        for metric, value, unit in _group_metrics(group, settings):
+            status = STATUS_OK if np.isfinite(value) else "no data"
+            rows.append(summary_row(library=fields["library"], library_version=fields["library_version"],
+                                    robot=fields["robot"], operation="ik", method=fields["method"],
+                                    setting=fields["profile"], workload=fields["workload"],
+                                    start_policy=fields["start_policy"], metric=metric, value=value,
+                                    unit=unit, status=status))
+            if metric == "time_sgm":
+                sgm[key] = value
+    for key, value in sgm.items():
+        fields = dict(zip(by, key))
+        peers = [v for k, v in sgm.items() if (k[2], k[4], k[5], k[6]) == (key[2], key[4], key[5], key[6])]
+        best = min(peers)
+        rows.append(summary_row(library=fields["library"], library_version=fields["library_version"],
+                                robot=fields["robot"], operation="ik", method=fields["method"],
+                                setting=fields["profile"], workload=fields["workload"],
+                                start_policy=fields["start_policy"], metric="time_sgm_normalized",
+                                value=value / best if best > 0 else float("nan"), unit="ratio",
+                                status=STATUS_OK if best > 0 else "no data"))
+    return summary_frame(rows)

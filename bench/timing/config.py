@@ -1,0 +1,64 @@
+"""Configuration of a timing run, passed from the CLI in $BENCH_TIMING_CONFIG (JSON).
+
+Keys (all optional):
+    robots       robot names                           (default: all registered)
+    libraries    adapter names                         (default: all registered, so
+                                                        unavailable ones give "not run" rows)
+    batch_sizes  N of the batched FK / Jacobian         (default: 1, 100, 10000)
+    budget_s     target measuring time per benchmark    (default: 0.3)
+    min_rounds   rounds even when over budget           (default: 3)
+    max_rounds   upper bound on rounds                  (default: 1000)
+    min_round_s  a round lasts at least this long: fast calls get many iterations
+                 per round (pedantic mode)              (default: 1e-4)
+    seed         workload seed                          (default: 0)
+    status_file  where to write the outcome of every case (JSON list), so that
+                 skipped and failed cases become rows of timing.csv
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import asdict, dataclass, field
+
+ENV_VAR = "BENCH_TIMING_CONFIG"
+
+
+def _all_robots() -> tuple[str, ...]:
+    from robots import robot_names
+
+    return tuple(robot_names())
+
+
+def _all_libraries() -> tuple[str, ...]:
+    from bench.adapters import ADAPTERS
+
+    return tuple(ADAPTERS)
+
+
+@dataclass(frozen=True)
+class TimingConfig:
+    robots: tuple[str, ...] = field(default_factory=_all_robots)
+    libraries: tuple[str, ...] = field(default_factory=_all_libraries)
+    batch_sizes: tuple[int, ...] = (1, 100, 10_000)
+    budget_s: float = 0.3
+    min_rounds: int = 3
+    max_rounds: int = 1000
+    min_round_s: float = 1e-4
+    seed: int = 0
+    status_file: str = ""
+
+    def to_env(self) -> str:
+        return json.dumps(asdict(self))
+
+    @classmethod
+    def from_env(cls) -> TimingConfig:
+        raw = os.environ.get(ENV_VAR, "")
+        values = json.loads(raw) if raw else {}
+        unknown = set(values) - set(cls.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"${ENV_VAR}: unknown keys {sorted(unknown)}")
+        for key in ("robots", "libraries", "batch_sizes"):
+            if key in values:
+                values[key] = tuple(values[key])
+        return cls(**values)

@@ -1,0 +1,185 @@
+"""Fixtures of the timing benchmarks: cases, adapters, workloads, calibrated timing.
+
+Cases are parametrised over the configured robots × libraries (see config.py).
+An adapter that cannot run is a skip whose reason ("not run: no GPU",
+"not installed: ...", "not supported") is written to the status file, so that
+timing.csv says why a cell is empty instead of dropping it.
+
+Timing (`timed`): one calibration call estimates the call time t; each round
+runs `iterations = ceil(min_round_s / t)` calls (many for sub-µs calls), and
+`rounds = clamp(budget_s / round time, min_rounds, max_rounds)`; then
+benchmark.pedantic (the calibration calls were the warm-up). GC is disabled by the CLI's
+--benchmark-disable-gc. pytest-benchmark reports per-call statistics.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from functools import lru_cache
+
+import numpy as np
+import pytest
+
+from bench.timing.config import TimingConfig
+
+CONFIG = TimingConfig.from_env()
+_OUTCOMES: list[dict] = []
+
+
+# -- adapters and workloads -------------------------------------------------------------
+
+
+@lru_cache(maxsize=None)
+def _adapter(robot: str, library: str):
+    """(adapter, "") or (None, reason); built once per session."""
+    from bench.adapters import AdapterUnavailable, make_adapter
+
+    try:
+        return make_adapter(library, robot), ""
+    except AdapterUnavailable as exc:
+        return None, str(exc)
+    except Exception as exc:  # noqa: BLE001 - a broken adapter is a row, not a crash
+        return None, f"error: {type(exc).__name__}: {exc}"[:300]
+
+
+def get_adapter(robot: str, library: str):
+    adapter, reason = _adapter(robot, library)
+    if adapter is None:
+        pytest.skip(reason)
+    return adapter
+
+
+@lru_cache(maxsize=None)
+def configurations(robot: str, n: int) -> np.ndarray:
+    """n random configurations inside the limits (the seeded workload)."""
+    from bench.workloads import WorkloadSpec, generate
+
+    return generate(WorkloadSpec("random_configs", robot, n, CONFIG.seed)).q
+
+
+@lru_cache(maxsize=None)
+def ik_problem(robot: str):
+    """(target, frame, q0): one reachable left-foot target and the nominal start."""
+    from bench.workloads import WorkloadSpec, generate, start_configurations
+
+    workload = generate(WorkloadSpec("reachable", robot, 1, CONFIG.seed))
+    return workload.targets[0], workload.frames[0], start_configurations(robot, "nominal", 1, CONFIG.seed)[0]
+
+
+def feet(robot: str) -> list[str]:
+    from robots import get_robot_spec
+
+    return list(get_robot_spec(robot).feet.values())
+
+
+def left_foot(robot: str) -> str:
+    from robots import get_robot_spec
+
+    return get_robot_spec(robot).feet["left"]
+
+
+# -- parametrisation ---------------------------------------------------------------------
+
+
+def _ik_methods(robot: str, library: str) -> tuple[str, ...]:
+    adapter, _ = _adapter(robot, library)
+    methods = tuple(getattr(adapter, "ik_methods", ())) if adapter is not None else ()
+    return methods or ("-",)  # "-": one case that skips with the reason
+
+
+def pytest_generate_tests(metafunc):
+    if "robot" in metafunc.fixturenames and "library" in metafunc.fixturenames:
+        pairs = [(r, lib) for r in CONFIG.robots for lib in CONFIG.libraries]
+        if "method" in metafunc.fixturenames:
+            triples = [(r, lib, m) for r, lib in pairs for m in _ik_methods(r, lib)]
+            metafunc.parametrize(("robot", "library", "method"), triples,
+                                 ids=[f"{r}-{lib}-{m}" for r, lib, m in triples])
+        else:
+            metafunc.parametrize(("robot", "library"), pairs, ids=[f"{r}-{lib}" for r, lib in pairs])
+    if "batch_size" in metafunc.fixturenames:
+        metafunc.parametrize("batch_size", CONFIG.batch_sizes, ids=[f"N{n}" for n in CONFIG.batch_sizes])
+
+
+# -- timing ------------------------------------------------------------------------------
+
+
+SLOW_CALL_S = 0.25  # a first call this slow is its own warm-up: no second calibration call
+
+
+def _estimate_call_time(fn) -> float:
+    """Best of 2 to 10 calls (more while under 0.05 s), or 1 call when it takes over SLOW_CALL_S.
+    These calls are the warm-up too (torch's first call at a new batch shape can be 50× slower)."""
+    best, spent = math.inf, 0.0
+    for calls in range(1, 11):
+        start = time.perf_counter()
+        fn()
+        elapsed = time.perf_counter() - start
+        best, spent = min(best, elapsed), spent + elapsed
+        if (calls >= 2 and spent > 0.05) or elapsed > SLOW_CALL_S:
+            break
+    return max(best, 1e-9)
+
+
+@pytest.fixture
+def timed(benchmark):
+    """timed(fn, **info): benchmark fn with calibrated pedantic rounds; info → extra_info."""
+
+    def run(fn, **info):
+        call = _estimate_call_time(fn)
+        iterations = max(1, math.ceil(CONFIG.min_round_s / call))
+        round_time = call * iterations
+        rounds = int(min(max(CONFIG.budget_s // round_time, CONFIG.min_rounds), CONFIG.max_rounds))
+        benchmark.extra_info.update(info, calibration_call_s=call)
+        return benchmark.pedantic(fn, rounds=rounds, iterations=iterations, warmup_rounds=0)
+
+    return run
+
+
+def case_info(adapter, robot: str, operation: str, batch_size: int = 1, method: str = "") -> dict:
+    """extra_info of a benchmark: what timing_results needs to build its rows."""
+    capabilities = adapter.capabilities
+    batched = operation.endswith("_batch")
+    return {
+        "library": adapter.name,
+        "library_version": adapter.version,
+        "robot": robot,
+        "operation": operation,
+        "method": method,
+        "batch_size": batch_size,
+        "note": ("native batch" if capabilities.batched else "python loop") if batched else "",
+    }
+
+
+# -- outcome of every case (for the rows of cases that did not run) ----------------------
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    outcome = yield
+    report = outcome.get_result()
+    if report.when == "call" or (report.when == "setup" and not report.passed):
+        params = dict(getattr(item, "callspec", None).params) if hasattr(item, "callspec") else {}
+        if report.skipped and isinstance(report.longrepr, tuple):
+            reason = str(report.longrepr[2]).removeprefix("Skipped: ")
+        elif report.failed:
+            reason = f"error: {call.excinfo.typename}: {call.excinfo.value}"[:300] if call.excinfo else "error"
+        else:
+            reason = ""
+        _OUTCOMES.append({
+            "nodeid": item.nodeid,
+            "operation": item.originalname.removeprefix("test_"),
+            "robot": params.get("robot", ""),
+            "library": params.get("library", ""),
+            "method": params.get("method", ""),
+            "batch_size": params.get("batch_size", 1),
+            "outcome": report.outcome,
+            "reason": reason,
+        })
+
+
+def pytest_sessionfinish(session):
+    if CONFIG.status_file:
+        with open(CONFIG.status_file, "w", encoding="utf-8") as handle:
+            json.dump(_OUTCOMES, handle, indent=1)

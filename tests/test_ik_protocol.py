@@ -1,0 +1,214 @@
+"""The IK protocol: independent judgement, failure rows, hang protection, summary."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pandas as pd
+import pytest
+from fake_adapters import (FakeAdapter, LiarAdapter, LimitBreakerAdapter, NaNAdapter, NoIKAdapter,
+                           RaisingAdapter, SleeperAdapter, SlowAdapter)
+
+from bench.adapters.base import AdapterUnavailable
+from bench.ik_protocol import (FAILURE_KINDS, RUN_COLUMNS, TOLERANCE_PROFILES, IKProtocolSettings, judge,
+                               run_ik_protocol, shifted_geometric_mean, summarize_runs)
+from bench.results import SUMMARY_COLUMNS, validate_summary
+from bench.workloads import reference_robot
+from robots import get_robot_spec
+
+SPEC = get_robot_spec("op3")
+FAST = IKProtocolSettings(profiles=("default",), time_limit=0.05, hang_grace_s=0.05, abort_after_hangs=2)
+
+
+def factory(cls, workload):
+    return lambda: cls(SPEC, workload)
+
+
+def run(classes, workloads, settings=FAST, policies=("nominal",), **kwargs):
+    answers = workloads[0]
+    libraries = {cls.name: factory(cls, answers) for cls in classes}
+    return run_ik_protocol("op3", libraries, workloads, policies, settings, seed=1, **kwargs)
+
+
+def by_library(runs, name):
+    return runs[runs["library"] == name]
+
+
+# -- judge ------------------------------------------------------------------------------
+
+
+def test_judge_exact_configuration_succeeds(tiny_reachable):
+    robot, w = reference_robot("op3"), tiny_reachable
+    verdict = judge(robot, w.q[0], w.frames[0], w.targets[0], TOLERANCE_PROFILES["strict"], 1e-6)
+    assert "failure_kind" not in verdict
+    assert verdict["position_error"] < 1e-12 and verdict["rotation_error"] < 1e-12
+
+
+@pytest.mark.parametrize(
+    "change, kind",
+    [
+        (lambda q: q + np.r_[2 * np.pi, np.zeros(11)], "joint_limits"),
+        (lambda q: np.full(12, np.nan), "non_finite"),
+        (lambda q: q[:6], "bad_output"),
+        (lambda q: q + 0.1, "accuracy"),
+    ],
+)
+def test_judge_failures(tiny_reachable, change, kind):
+    robot, w = reference_robot("op3"), tiny_reachable
+    verdict = judge(robot, change(w.q[0].copy()), w.frames[0], w.targets[0], TOLERANCE_PROFILES["loose"], 1e-6)
+    assert verdict["failure_kind"] == kind
+
+
+def test_loose_profile_accepts_small_error(tiny_reachable):
+    robot, w = reference_robot("op3"), tiny_reachable
+    q = w.q[0].copy()
+    q[robot.joint_index("l_ank_roll")] += 1e-4  # ~1e-4 rad and a few µm off
+    assert "failure_kind" not in judge(robot, q, w.frames[0], w.targets[0], TOLERANCE_PROFILES["loose"], 1e-6)
+    assert judge(robot, q, w.frames[0], w.targets[0], TOLERANCE_PROFILES["strict"], 1e-6)["failure_kind"] == "accuracy"
+
+
+# -- protocol with fakes ---------------------------------------------------------------
+
+
+def test_oracle_succeeds_and_unreachable_fails(tiny_reachable, tiny_unreachable):
+    runs, status = run([FakeAdapter], [tiny_reachable, tiny_unreachable], policies=("nominal", "random"))
+    assert list(runs.columns) == list(RUN_COLUMNS) and status == []
+    assert len(runs) == 2 * (len(tiny_reachable) + len(tiny_unreachable))
+    reach = runs[runs["workload"] == "reachable"]
+    assert reach["success"].all() and (reach["flag_correct"] == 1).all()
+    far = runs[runs["workload"] == "unreachable"]
+    assert not far["success"].any()
+    assert (far["failure_kind"] == "accuracy").all()
+    assert (far["flag_correct"] == 1).all()  # the oracle says "failure" there (no answer)
+
+
+def test_misbehaving_libraries_give_failure_rows_and_the_run_completes(tiny_reachable):
+    classes = [RaisingAdapter, NaNAdapter, LiarAdapter, LimitBreakerAdapter, FakeAdapter]
+    runs, _ = run(classes, [tiny_reachable])
+    n = len(tiny_reachable)
+    assert len(runs) == n * len(classes)
+    expect = {"fake_raises": "exception", "fake_nan": "non_finite", "fake_liar": "accuracy",
+              "fake_limits": "joint_limits", "fake": ""}
+    for name, kind in expect.items():
+        rows = by_library(runs, name)
+        assert (rows["failure_kind"] == kind).all(), (name, rows["failure_kind"].tolist())
+    assert by_library(runs, "fake_raises")["failure"].str.contains("solver exploded").all()
+    liar = by_library(runs, "fake_liar")
+    assert (liar["library_success"] & (liar["flag_correct"] == 0)).all()
+    # failures are charged the time limit
+    assert (runs[~runs["success"]]["charged_time_s"] == FAST.time_limit).all()
+
+
+def test_a_library_that_sleeps_past_the_limit_is_abandoned_then_skipped(tiny_reachable):
+    start = time.perf_counter()
+    runs, _ = run([SleeperAdapter, FakeAdapter], [tiny_reachable])
+    elapsed = time.perf_counter() - start
+    sleeper = by_library(runs, "fake_sleeps")
+    kinds = sleeper["failure_kind"].tolist()
+    assert kinds == ["time_limit"] * FAST.abort_after_hangs + ["skipped"] * (len(kinds) - FAST.abort_after_hangs)
+    assert sleeper["failure"].iloc[0].startswith("time limit (abandoned")
+    assert by_library(runs, "fake")["success"].all()  # the next library still ran
+    per_hang = FAST.time_limit + FAST.hang_grace_s
+    assert elapsed < FAST.abort_after_hangs * per_hang + 2.0  # did not wait out the 2.5 s sleeps
+
+
+def test_a_solve_returning_after_the_limit_is_a_time_limit_failure(tiny_reachable):
+    runs, _ = run([SlowAdapter], [tiny_reachable])
+    assert (runs["failure_kind"] == "time_limit").all()
+    assert (runs["time_s"] > FAST.time_limit).all()
+    assert (runs["position_error"] < 1e-12).all()  # judged anyway: the answer itself was right
+
+
+def test_unavailable_and_ik_less_libraries_are_status_rows(tiny_reachable):
+    def no_gpu():
+        raise AdapterUnavailable("not run: no GPU")
+
+    def broken():
+        raise ValueError("bad URDF")
+
+    libraries = {"gpu_lib": no_gpu, "broken": broken, "fake_no_ik": factory(NoIKAdapter, tiny_reachable),
+                 "fake": factory(FakeAdapter, tiny_reachable)}
+    runs, status = run_ik_protocol("op3", libraries, [tiny_reachable], ("nominal",), FAST, seed=1)
+    reasons = {row["library"]: row["status"] for row in status}
+    assert reasons["gpu_lib"] == "not run: no GPU"
+    assert reasons["broken"].startswith("error: ValueError: bad URDF")
+    assert reasons["fake_no_ik"] == "not supported: no IK"
+    assert set(runs["library"]) == {"fake"}
+    summary = summarize_runs(runs, FAST, status)
+    validate_summary(summary)
+    gpu = summary[summary["library"] == "gpu_lib"]
+    assert gpu["value"].isna().all() and (gpu["status"] == "not run: no GPU").all()
+
+
+def test_resume_reuses_finished_groups(tiny_reachable):
+    runs, _ = run([FakeAdapter], [tiny_reachable])
+    calls = []
+
+    class Counting(FakeAdapter):
+        def answer(self, *args):
+            calls.append(1)
+            return super().answer(*args)
+
+    resumed, _ = run_ik_protocol("op3", {"fake": factory(Counting, tiny_reachable)}, [tiny_reachable],
+                                 ("nominal",), FAST, seed=1, previous=runs)
+    assert calls == [] and len(resumed) == len(runs)
+    other_limit = IKProtocolSettings(time_limit=0.06, hang_grace_s=0.05)
+    run_ik_protocol("op3", {"fake": factory(Counting, tiny_reachable)}, [tiny_reachable],
+                    ("nominal",), other_limit, seed=1, previous=runs)
+    assert len(calls) == len(tiny_reachable)  # different settings: solved again
+
+
+def test_progress_and_checkpoint_callbacks(tiny_reachable):
+    seen, checkpoints = [], []
+    run([FakeAdapter], [tiny_reachable], progress=lambda done, total, label: seen.append((done, total)),
+        on_group_done=lambda rows: checkpoints.append(len(rows)))
+    assert seen[-1] == (len(tiny_reachable), len(tiny_reachable))
+    assert checkpoints == [len(tiny_reachable)]
+
+
+# -- summary ------------------------------------------------------------------------------
+
+
+def test_shifted_geometric_mean():
+    assert shifted_geometric_mean([2.0, 8.0], 0.0) == pytest.approx(4.0)
+    assert shifted_geometric_mean([1e-6] * 3, 1e-5) == pytest.approx(1e-6)
+    assert np.isnan(shifted_geometric_mean([], 1e-5))
+
+
+def test_summary_schema_and_metrics(tiny_reachable):
+    runs, status = run([FakeAdapter, LiarAdapter, LimitBreakerAdapter], [tiny_reachable])
+    summary = summarize_runs(runs, FAST, status)
+    assert tuple(summary.columns) == SUMMARY_COLUMNS
+    validate_summary(summary)
+
+    def metric(library, name):
+        rows = summary[(summary["library"] == library) & (summary["metric"] == name)]
+        assert len(rows) == 1, (library, name)
+        return rows["value"].iloc[0]
+
+    assert metric("fake", "success_rate") == 100.0
+    assert metric("fake", "flag_agreement") == 100.0
+    assert metric("fake_liar", "flag_false_success") == 100.0
+    assert metric("fake_liar", "failure_accuracy") == 100.0
+    assert metric("fake_limits", "limit_violation_rate") == 100.0
+    upper = reference_robot("op3").joint_limits[1][0]
+    expected = max(tiny_reachable.q[:, 0]) + 2 * np.pi - upper  # joint 0 turned by 2π
+    assert metric("fake_limits", "limit_violation_max") == pytest.approx(expected, abs=1e-12)
+    assert metric("fake", "n_solves") == len(tiny_reachable)
+    for kind in FAILURE_KINDS:
+        metric("fake", f"failure_{kind}")
+    ratios = summary[summary["metric"] == "time_sgm_normalized"]["value"]
+    assert ratios.min() == pytest.approx(1.0) and (ratios >= 1.0).all()
+
+
+def test_summary_is_the_same_after_a_csv_round_trip(tiny_reachable, tmp_path):
+    """ik_runs.csv read back (as --resume does) summarises exactly like the rows in memory."""
+    from bench.ik_protocol import RUN_TEXT_COLUMNS
+    from bench.results import read_table, write_table
+
+    runs, status = run([FakeAdapter, RaisingAdapter, NaNAdapter], [tiny_reachable])
+    back = read_table(write_table(runs, tmp_path / "ik_runs.csv", {}), text_columns=RUN_TEXT_COLUMNS)
+    a, b = summarize_runs(runs, FAST, status), summarize_runs(back, FAST, status)
+    pd.testing.assert_series_equal(a["value"], b["value"])
+    assert (a["status"] == b["status"]).all()
