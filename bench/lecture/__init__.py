@@ -1,0 +1,78 @@
+"""The lecture's experiments, reproduced on the textbook biped and the OP3 legs.
+
+    from bench.lecture import run_lecture, report_section
+    frames = run_lecture(Path("results"), quick=False)   # CSVs + PNGs into results/
+    markdown = report_section(Path("results"))            # the REPORT.md section
+
+Three experiments, one module each:
+  jacobian_speeds    q̇ = J⁻¹ẋ for a foot lifted at 0.1 m/s, bent and straight leg
+  singular_postures  the three singular families, every detection measure, its cost
+  newton_vs_lm       the lecture's figure: Newton diverges through the singularity, LM does not
+Output (results/): lecture_jacobian_speeds.csv, singularity_measures.csv (+ .png),
+singularity_measure_cost.csv, newton_vs_lm_<robot>.csv (+ .png), newton_vs_lm_summary.csv,
+each CSV with its run-metadata sidecar (bench.results).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import pandas as pd
+
+from ..results import atomic_write_bytes
+from ._common import PEERS, ROBOTS, write_csv
+from .markdown import report_section
+
+__all__ = ["run_lecture", "run_step", "report_section", "OUTPUT_TABLES", "OUTPUT_PLOTS"]
+
+OUTPUT_TABLES = ("lecture_jacobian_speeds", "singularity_measures", "singularity_measure_cost",
+                 *(f"newton_vs_lm_{r}" for r in ROBOTS), "newton_vs_lm_summary")
+OUTPUT_PLOTS = ("singularity_measures", *(f"newton_vs_lm_{r}" for r in ROBOTS))
+
+
+def run_lecture(out_dir: Path, quick: bool = False, *, adapters: Sequence[str] | None = None,
+                robots: Sequence[str] = ROBOTS) -> dict[str, pd.DataFrame]:
+    """Run the three experiments; write their CSVs (atomically, with metadata) and PNGs to out_dir.
+
+    quick: 21 sweep targets instead of 81, 12 instead of 30 offsets per side of each
+    singular family, fewer timing repeats. adapters: the peer libraries (default all
+    three peers; () runs the reference only). Returns {table name: DataFrame}.
+    """
+    from . import jacobian_speeds, newton_vs_lm, plots, singular_postures
+
+    out_dir = Path(out_dir)
+    peers = tuple(PEERS if adapters is None else adapters)
+    settings = {"quick": quick, "peers": list(peers), "robots": list(robots)}
+    frames: dict[str, pd.DataFrame] = {}
+
+    def save(name: str, frame: pd.DataFrame, png: bytes | None = None) -> None:
+        frames[name] = frame  # each table is written as soon as it exists
+        write_csv(frame, out_dir, name, quick, extra={"lecture": settings})
+        if png is not None:
+            atomic_write_bytes(out_dir / f"{name}.png", png)
+
+    save("lecture_jacobian_speeds", jacobian_speeds.jacobian_speeds(robots, ("reference", *peers)))
+
+    measures = singular_postures.singularity_measures(robots, n=12 if quick else 30)
+    save("singularity_measures", measures, plots.singularity_measures_figure(measures))
+    save("singularity_measure_cost", singular_postures.measure_cost(
+        measures, robots, repeats=5 if quick else 25, number=20 if quick else 200))
+
+    n_targets = newton_vs_lm.default_targets(quick)
+    for robot in robots:
+        sweep = newton_vs_lm.sweep_frame(robot, n_targets, peers)
+        save(f"newton_vs_lm_{robot}", sweep, plots.newton_vs_lm_figure(sweep))
+    sweeps = [frames[f"newton_vs_lm_{robot}"] for robot in robots]
+    save("newton_vs_lm_summary", newton_vs_lm.summarize(pd.concat(sweeps, ignore_index=True)))
+    return frames
+
+
+def run_step(ctx) -> list[Path]:
+    """The benchmark CLI's `lecture` step: the peers among ctx.libraries, the lecture's robots among
+    ctx.robots, quick unless the profile is full. Returns the files written."""
+    peers = tuple(name for name in ctx.libraries if name in PEERS)
+    robots = tuple(name for name in ROBOTS if name in ctx.robots)
+    frames = run_lecture(ctx.out, quick=ctx.profile.quick, adapters=peers, robots=robots)
+    pngs = [ctx.out / f"{name}.png" for name in OUTPUT_PLOTS]
+    return [ctx.out / f"{name}.csv" for name in frames] + [p for p in pngs if p.is_file()]

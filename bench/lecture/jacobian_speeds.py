@@ -1,0 +1,138 @@
+"""Lecture §"Jacobian and joint velocity": q̇ = J⁻¹ẋ for a foot lifted at 0.1 m/s.
+
+The slide: right leg at hip pitch −30°, knee 60°, ankle pitch −30°; lifting the
+foot vertically at 0.1 m/s needs joint speeds of about −0.33, 0.67, −0.33 rad/s.
+At the straight leg (0°, 0°, 0°) the slide shows NaN and MATLAB's "matrix is
+singular to working precision". Here both postures, on the textbook biped and
+the OP3 legs, with every approach: numpy's inverse and solve, the
+pseudo-inverse, damped least squares, and one IK iteration of every library
+(reference included) toward the foot pose 1 mm higher, turned into a speed
+by Δt = 1 mm / (0.1 m/s) = 0.01 s. Nothing here raises: an exception is a row.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import pandas as pd
+
+from reference_impl.ik import dls_damping, dls_step
+from reference_impl.singularity import measures
+
+from ..adapters import IKSettings
+from ._common import PEERS, PITCH_NAMES, Leg, exception_text, joint_columns, make_leg, open_adapters
+
+LIFT_SPEED = 0.1  # m/s, vertical foot speed of the slide
+IK_STEP_LIFT = 1e-3  # m: peers take one IK iteration toward the foot pose this much higher
+POSTURES = {"bent": (-30.0, 60.0, -30.0), "straight": (0.0, 0.0, 0.0)}  # hip, knee, ankle pitch about +y
+SLIDE_SPEEDS = (-0.33, 0.67, -0.33)  # rad/s, hip pitch, knee, ankle pitch (the bent posture)
+SAGITTAL_COLUMNS = [f"{n}_about_y" for n in PITCH_NAMES]
+
+
+def foot_velocity() -> np.ndarray:
+    """ẋ = [v; ω] = [0, 0, 0.1, 0, 0, 0]: the foot lifted straight up, not turning."""
+    return np.array([0.0, 0.0, LIFT_SPEED, 0.0, 0.0, 0.0])
+
+
+def linear_algebra_approaches(leg: Leg) -> dict[str, tuple[str, Callable[[np.ndarray, np.ndarray], np.ndarray]]]:
+    """name -> (description, f(J, ẋ) -> q̇): the ways to invert the slide's J."""
+    damping = dls_damping(leg.robot, leg.foot)
+    return {
+        "inv": ("numpy.linalg.inv(J) @ xdot", lambda J, x: np.linalg.inv(J) @ x),
+        "solve": ("numpy.linalg.solve(J, xdot) (MATLAB J\\xdot)", lambda J, x: np.linalg.solve(J, x)),
+        "pinv": ("numpy.linalg.pinv(J) @ xdot (default rcond 1e-15)", lambda J, x: np.linalg.pinv(J) @ x),
+        "dls": (f"J^T (J J^T + lambda^2 I)^-1 xdot, lambda = {damping:.3g} (reference dls_damping)",
+                lambda J, x: dls_step(J, x, damping=damping)),
+    }
+
+
+def _attempt(f):
+    """(value or None, status text) of f(): exceptions and numpy warnings recorded, never raised."""
+    with warnings.catch_warnings(record=True) as caught, np.errstate(all="warn"):
+        warnings.simplefilter("always")
+        try:
+            value = f()
+        except Exception as exc:  # LinAlgError and the like: the slide's "singular" case
+            return None, exception_text(exc)
+    notes = "; ".join(sorted({f"{w.category.__name__}: {w.message}" for w in caught}))
+    return value, ("ok" + (f" ({notes})" if notes else ""))
+
+
+def _row(leg: Leg, posture: str, J: np.ndarray, m: dict, approach: str, kind: str, library: str,
+         method: str, status: str, dq_leg: np.ndarray | None, message: str = "", **extra) -> dict:
+    xdot = foot_velocity()
+    dq = np.full(6, np.nan) if dq_leg is None else np.asarray(dq_leg, dtype=float)
+    finite = bool(np.isfinite(dq).all())
+    q_full = np.zeros(leg.robot.dof)
+    q_full[leg.columns] = dq
+    with np.errstate(all="ignore"):
+        residual = float(np.linalg.norm(J @ dq - xdot)) if finite else np.nan
+    row = {
+        "robot": leg.name, "side": leg.side, "posture": posture,
+        "pitch_deg": "/".join(f"{a:g}" for a in POSTURES[posture]),
+        "approach": approach, "kind": kind, "library": library, "method": method,
+        "status": status, "finite": finite,
+        **dict(zip(joint_columns(), dq)),
+        **dict(zip(SAGITTAL_COLUMNS, leg.sagittal(q_full))),
+        "max_abs_dq": float(np.max(np.abs(dq))) if finite else np.nan,
+        "velocity_residual": residual,
+        "det": m["det"], "sigma_min": m["sigma_min"], "condition": m["condition"], "rank": m["rank"],
+        "message": message,
+    }
+    row.update(extra)
+    return row
+
+
+def linear_algebra_rows(leg: Leg, posture: str) -> list[dict]:
+    """q̇ by each matrix approach at one posture (lecture: q̇ = J⁻¹ẋ)."""
+    q = leg.sagittal_posture(POSTURES[posture])
+    J = leg.jacobian(q)
+    m = measures(J)
+    rows = []
+    for name, (description, f) in linear_algebra_approaches(leg).items():
+        dq, status = _attempt(lambda: f(J, foot_velocity()))
+        rows.append(_row(leg, posture, J, m, name, "linear algebra", "numpy", description, status, dq))
+    return rows
+
+
+def ik_step_rows(leg: Leg, posture: str, adapters: Sequence[tuple[str, object | None, str]]) -> list[dict]:
+    """One IK iteration (max_iter=1) of each library toward the foot 1 mm higher, as a speed."""
+    q0 = leg.sagittal_posture(POSTURES[posture])
+    J = leg.jacobian(q0)
+    m = measures(J)
+    target = leg.foot_pose(q0).copy()
+    target[2, 3] += IK_STEP_LIFT
+    dt = IK_STEP_LIFT / LIFT_SPEED
+    settings = IKSettings(position_tol=1e-10, rotation_tol=1e-10, max_iter=1, time_limit=10.0)
+    rows = []
+    for name, adapter, reason in adapters:
+        if adapter is None:
+            rows.append(_row(leg, posture, J, m, f"{name} IK step", "IK step", name, "", reason, None))
+            continue
+        for method in adapter.ik_methods:
+            outcome, status = _attempt(lambda: adapter.ik(target, leg.foot, q0, settings, method))
+            dq, message, error = None, "", np.nan
+            if outcome is not None:
+                q = np.asarray(outcome.q, dtype=float)
+                dq = (q[leg.columns] - q0[leg.columns]) / dt
+                message = f"{outcome.message}; {outcome.settings_used}".strip("; ")
+                if np.isfinite(q).all():
+                    error = float(np.linalg.norm(leg.foot_pose(q)[:3, 3] - target[:3, 3]))
+            rows.append(_row(leg, posture, J, m, f"{name} {method} IK step", "IK step", name, method,
+                             status, dq, message, position_error_after_step=error))
+    return rows
+
+
+def jacobian_speeds(robots: Sequence[str] = ("textbook_biped", "op3"),
+                    adapters: Sequence[str] = ("reference", *PEERS), side: str = "right") -> pd.DataFrame:
+    """The lecture_jacobian_speeds table: every robot × posture × approach."""
+    rows = []
+    for robot_name in robots:
+        leg = make_leg(robot_name, side)
+        opened = open_adapters(adapters, robot_name)
+        for posture in POSTURES:
+            rows += linear_algebra_rows(leg, posture)
+            rows += ik_step_rows(leg, posture, opened)
+    return pd.DataFrame(rows)
