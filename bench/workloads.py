@@ -7,9 +7,18 @@ Every family is built with the reference robot's forward kinematics:
     random_configs          configurations uniform inside the joint limits
     reachable               IK targets = foot poses of random configurations
     near_singular_knee      the same, with the knee within `max_angle_deg` of straight
-    near_singular_yaw_roll  hip-yaw and ankle-roll axes within `max_angle_deg` of parallel
-    near_singular_roll_roll hip-roll and ankle-roll axes within `max_angle_deg` of parallel
+    near_singular_yaw_roll  hip-yaw and ankle-roll axes within `max_angle_deg` of collinear
+    near_singular_roll_roll hip-roll and ankle-roll axes within `max_angle_deg` of collinear
     unreachable             foot targets farther from the hip than the leg can stretch
+
+"Within" is the distance of reference_impl.singularity.leg_posture_distances to
+the lecture's singular family (the knee angle; for the aligned axes max(angle,
+offset / typical link length) between the two axis lines), which is also the
+workload's measure. The aligned families start from exactly collinear axes
+(`collinear_configurations`: Gauss-Newton on the line residual from random
+in-limit starts), where the foot Jacobian loses rank, and perturb the joints
+between the two axes by at most `max_angle_deg` in all. Parallel but offset axes
+would not do: they are not singular in general.
 
 IK targets alternate between the left foot (even index) and the right foot
 (odd index). Start configurations come from `start_configurations` under
@@ -26,7 +35,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from reference_impl import Robot, load_robot
+from reference_impl import Robot, load_robot, singularity
 from robots import get_robot_spec
 
 # Leg joints by role, in robots.registry's leg order hip_yaw ... ank_roll.
@@ -49,6 +58,9 @@ ALIGNED_AXES = {
     "near_singular_yaw_roll": (HIP_YAW, ANK_ROLL),
     "near_singular_roll_roll": (HIP_ROLL, ANK_ROLL),
 }
+# Each near-singular family's name in reference_impl.singularity (leg_posture_distances' keys).
+SINGULAR_FAMILIES = dict(zip(("near_singular_knee", "near_singular_yaw_roll", "near_singular_roll_roll"),
+                             singularity.FAMILIES))
 # Unreachable targets lie at this multiple of the reach bound from the hip.
 UNREACHABLE_FACTOR = (1.05, 1.5)
 
@@ -61,7 +73,7 @@ class WorkloadSpec:
     robot: str
     size: int
     seed: int
-    max_angle_deg: float = 3.0  # near-singular families: bound on the defining angle
+    max_angle_deg: float = 3.0  # near-singular families: bound on the family distance (as an angle)
 
     def __post_init__(self):
         if self.family not in FAMILIES:
@@ -85,8 +97,10 @@ class Workload:
        unreachable targets, which have none).
     frames, targets: the IK frame name and 4×4 target pose per row (target
        families only; empty otherwise).
-    measure: the family's defining quantity per row, named by measure_name
-       (knee angle or axis angle in degrees, distance / reach bound).
+    measure: the family's defining quantity per row, named by measure_name:
+       "family_distance" for the near-singular families (leg_posture_distances
+       of the target leg to the family, dimensionless, radians for an angle;
+       ≤ radians(max_angle_deg)), "distance_over_reach_bound" for unreachable.
     """
 
     spec: WorkloadSpec
@@ -162,11 +176,6 @@ def world_axis(robot: Robot, joint: str) -> np.ndarray:
     return link.R @ link.a
 
 
-def joint_origin(robot: Robot, joint: str) -> np.ndarray:
-    """World position of a joint's origin at the robot's current state (FK done)."""
-    return robot.link(_joint_link(robot, joint)).p.copy()
-
-
 def _joint_link(robot: Robot, joint: str) -> str:
     """Name of the link whose (parent-side) joint is `joint`."""
     robot.joint_index(joint)  # validates the name
@@ -178,28 +187,101 @@ def _links_by_joint(robot: Robot) -> dict[str, str]:
     return {link.joint_name: link.name for link in robot.links if link.joint_name}
 
 
-def line_angle(a: np.ndarray, b: np.ndarray) -> float:
-    """Angle in [0, π/2] between the lines along a and b (sign-free)."""
-    a = a / np.linalg.norm(a)
-    b = b / np.linalg.norm(b)
-    return float(np.arctan2(np.linalg.norm(np.cross(a, b)), abs(a @ b)))
+def family_distance(robot: Robot, robot_name: str, q: np.ndarray, side: str, family: str) -> float:
+    """Distance of one leg's posture from a near-singular family's singular posture, by
+    reference_impl.singularity.leg_posture_distances (0 = exactly singular)."""
+    joints = get_robot_spec(robot_name).leg_joints[side]
+    return singularity.leg_posture_distances(robot, side, q, joints)[SINGULAR_FAMILIES[family]]
 
 
-def axis_alignment_angle(robot: Robot, robot_name: str, q: np.ndarray, side: str, roles) -> float:
-    """Angle (rad) between the world axes of two leg joints (roles, e.g. HIP_YAW, ANK_ROLL)."""
-    legs = get_robot_spec(robot_name).leg_joints[side]
-    robot.forward_kinematics(q)
-    return line_angle(world_axis(robot, legs[roles[0]]), world_axis(robot, legs[roles[1]]))
+@lru_cache(maxsize=None)
+def _leg_links(robot: Robot, joints: tuple[str, ...]) -> tuple[int, ...]:
+    """Indices in robot.links of the links moved by each of the leg's joints."""
+    return tuple(robot.link_index(_joint_link(robot, joint)) for joint in joints)
 
 
-def knee_bend_angle(robot: Robot, robot_name: str, q: np.ndarray, side: str) -> float:
-    """Geometric knee bend (rad): angle between thigh (hip-pitch → knee joint origins)
-    and shank (knee → ankle-pitch), 0 when the leg is straight; independent of axis signs."""
-    legs = get_robot_spec(robot_name).leg_joints[side]
-    robot.forward_kinematics(q)
-    hip, knee, ankle = (joint_origin(robot, legs[r]) for r in (HIP_PITCH, KNEE, ANK_PITCH))
-    thigh, shank = knee - hip, ankle - knee
-    return float(np.arctan2(np.linalg.norm(np.cross(thigh, shank)), thigh @ shank))
+def line_residual(robot: Robot, joints, Q: np.ndarray, roles) -> tuple[np.ndarray, np.ndarray]:
+    """Residual of axis collinearity and its derivative, for each row of Q (M, dof).
+
+    r = [a_i × a_j; a_i × (p_j − p_i)] (M, 6) for the world axis a and origin p of the
+    leg's joints roles = (i, j), zero iff joint j's axis lies on joint i's line; ∂r/∂q
+    (M, 6, j − i − 1) over the joints k between them, which move a_j by a_k × a_j and
+    p_j by a_k × (p_j − p_k) (a_i, p_i do not move). One batched FK; robot state untouched.
+    """
+    links = _leg_links(robot, tuple(joints))
+    T = robot.forward_kinematics_batch(Q)[:, list(links)]
+    axes = np.stack([T[:, k, :3, :3] @ robot.links[link].a for k, link in enumerate(links)], axis=1)
+    origins = T[:, :, :3, 3]
+    i, j = roles
+    a_i, p_i, a_j, p_j = axes[:, i], origins[:, i], axes[:, j], origins[:, j]
+    r = np.concatenate([np.cross(a_i, a_j), np.cross(a_i, p_j - p_i)], axis=1)
+    between = range(i + 1, j)
+    dr = np.stack([np.concatenate([np.cross(a_i, np.cross(axes[:, k], a_j)),
+                                   np.cross(a_i, np.cross(axes[:, k], p_j - origins[:, k]))], axis=1)
+                   for k in between], axis=2)
+    return r, dr
+
+
+def _min_norm_steps(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Minimum-norm least-squares x of A x = b for stacks A (M, m, n), b (M, m), by SVD
+    (singular values below max(m, n)·eps·σ_max count as zero, numpy.linalg.lstsq's rule)."""
+    U, s, Vt = np.linalg.svd(A, full_matrices=False)
+    keep = s > max(A.shape[1:]) * np.finfo(float).eps * s[:, :1]
+    inv = np.divide(1.0, s, out=np.zeros_like(s), where=keep)
+    return np.einsum("mij,mi->mj", Vt, inv * np.einsum("mki,mk->mi", U, b))
+
+
+def collinear_axes(robot: Robot, joints, Q: np.ndarray, roles, limits=None, tol: float = 1e-15,
+                   accept: float = 1e-12, max_iter: int = 50) -> tuple[np.ndarray, np.ndarray]:
+    """Make two joint axes of a leg collinear (the same line), for each start row of Q.
+
+    joints: the leg's six joints hip_yaw … ank_roll; roles = (i, j), e.g. (HIP_YAW, ANK_ROLL).
+    Projected Gauss-Newton on line_residual over the joints between i and j: minimum-norm
+    steps, each clipped to limits ((lower, upper), default finite_limits(robot)); a row stops
+    once |r| < tol. Returns (Q', ok): the iterates (M, dof) and whether each row ended with
+    |r| ≤ accept (the axes collinear, the configuration inside the limits). Other joints
+    keep their start values. Collinear axes give equal Jacobian columns up to sign, so the
+    leg's Jacobian loses rank there.
+    """
+    Q = np.array(Q, dtype=float, ndmin=2)
+    lower, upper = finite_limits(robot) if limits is None else limits
+    cols = [robot.joint_index(joints[k]) for k in range(roles[0] + 1, roles[1])]
+    active = np.arange(len(Q))
+    for _ in range(max_iter):
+        r, dr = line_residual(robot, joints, Q[active], roles)
+        moving = np.linalg.norm(r, axis=1) >= tol
+        active, r, dr = active[moving], r[moving], dr[moving]
+        if not len(active):
+            break
+        step = Q[np.ix_(active, cols)] - _min_norm_steps(dr, r)
+        Q[np.ix_(active, cols)] = np.clip(step, lower[cols], upper[cols])
+    residual = np.linalg.norm(line_residual(robot, joints, Q, roles)[0], axis=1)
+    ok = (residual <= accept) & np.all((Q >= lower) & (Q <= upper), axis=1)
+    return Q, ok
+
+
+def collinear_configurations(robot: Robot, robot_name: str, side: str, roles, n: int,
+                             rng: np.random.Generator, max_iter: int = 15, max_rounds: int = 50) -> np.ndarray:
+    """(n, dof) configurations inside the limits with the two axes (roles) of one leg exactly
+    collinear: collinear_axes from random in-limit starts, retried from fresh random starts
+    for those that do not converge within max_iter (from 20 to 85 % converge, depending on
+    robot and pair; 15 iterations keep nearly all that would converge in 50, at a third of
+    the cost). The rest of each configuration keeps its random start values."""
+    joints = get_robot_spec(robot_name).leg_joints[side]
+    found: list[np.ndarray] = []
+    count = tried = 0
+    for _ in range(max_rounds):
+        if count >= n:
+            break
+        rate = max(count / tried, 0.05) if count else 0.25  # converging fraction so far
+        starts = random_configurations(robot, max(16, int(1.2 * (n - count) / rate)), rng)
+        Q, ok = collinear_axes(robot, joints, starts, roles, max_iter=max_iter)
+        found.append(Q[ok])
+        count, tried = count + int(ok.sum()), tried + len(starts)
+    if count < n:
+        raise RuntimeError(f"{robot_name} {side} leg: could not make the axes {roles} collinear "
+                           f"within the joint limits ({count} of {n} from {tried} starts)")
+    return np.concatenate(found)[:n]
 
 
 def reach_bound(robot: Robot, robot_name: str, side: str) -> tuple[np.ndarray, float]:
@@ -241,7 +323,8 @@ def _targets_of(robot: Robot, robot_name: str, Q: np.ndarray) -> tuple[tuple[str
 
 def _near_straight_knee(robot, name, rng, spec) -> tuple[np.ndarray, np.ndarray]:
     """Random configurations with the target leg's knee angle uniform in ±max_angle
-    around straight (q_knee = 0 is the straight leg in the registered robots)."""
+    around straight (q_knee = 0 is the straight leg in the registered robots); the
+    measure is the family distance, the geometric knee bend |q_knee|."""
     lower, upper = finite_limits(robot)
     Q = random_configurations(robot, spec.size, rng)
     bound = np.radians(spec.max_angle_deg)
@@ -249,59 +332,40 @@ def _near_straight_knee(robot, name, rng, spec) -> tuple[np.ndarray, np.ndarray]
     for i, q in enumerate(Q):
         k = leg_indices(robot, name, target_side(i))[KNEE]
         q[k] = np.clip(rng.uniform(-bound, bound), lower[k], upper[k])
-        measure[i] = np.degrees(knee_bend_angle(robot, name, q, target_side(i)))
+        measure[i] = family_distance(robot, name, q, target_side(i), spec.family)
     return Q, measure
 
 
-def align_axes(robot, name, q, side, roles, lower, upper, max_iter=20) -> np.ndarray | None:
-    """Gauss-Newton on r = a_i × a_j over the joints between the two axes.
-
-    Turning joint k (between i and j) rotates a_j about a_k, so
-    ∂r/∂q_k = a_i × (a_k × a_j): one FK per iteration. Returns an aligned
-    configuration inside the limits, or None when this start does not converge.
-    """
-    legs = get_robot_spec(name).leg_joints[side]
-    idx = leg_indices(robot, name, side)
-    between = range(roles[0] + 1, roles[1])
-    q = q.copy()
-    for _ in range(max_iter):
-        robot.forward_kinematics(q)
-        a_i, a_j = world_axis(robot, legs[roles[0]]), world_axis(robot, legs[roles[1]])
-        r = np.cross(a_i, a_j)
-        if np.linalg.norm(r) < 1e-13:
-            return q
-        J = np.stack([np.cross(a_i, np.cross(world_axis(robot, legs[k]), a_j)) for k in between], 1)
-        step = np.linalg.lstsq(J, -r, rcond=None)[0]
-        cols = [idx[k] for k in between]
-        q[cols] = np.clip(q[cols] + step, lower[cols], upper[cols])
-    return None
-
-
 def _near_aligned_axes(robot, name, rng, spec) -> tuple[np.ndarray, np.ndarray]:
-    """Random configurations driven to exact alignment of the family's axis pair, then
-    perturbed: the between-joints move by δ with Σ|δ_k| ≤ max_angle. Turning one joint
-    by δ turns the far axis by δ, so the alignment angle stays ≤ max_angle (checked)."""
+    """Configurations with the family's two axes exactly collinear (collinear_configurations),
+    then perturbed: the joints between the two axes move by δ with Σ|δ_k| ≤ max_angle (clipped
+    to the limits). Only rows whose family distance is ≤ max_angle are kept; the others are
+    replaced by fresh ones. Returns Q and the family distance of each row."""
     roles = ALIGNED_AXES[spec.family]
     lower, upper = finite_limits(robot)
     bound = np.radians(spec.max_angle_deg)
     Q, measure = np.empty((spec.size, robot.dof)), np.empty(spec.size)
-    for i in range(spec.size):
-        side = target_side(i)
-        idx = leg_indices(robot, name, side)
-        cols = [idx[k] for k in range(roles[0] + 1, roles[1])]
-        for _attempt in range(100):
-            q = align_axes(robot, name, random_configurations(robot, 1, rng)[0], side, roles, lower, upper)
-            if q is None:
-                continue
-            direction = rng.normal(size=len(cols))
-            delta = direction / np.abs(direction).sum() * bound * rng.uniform()
-            q[cols] = np.clip(q[cols] + delta, lower[cols], upper[cols])
-            angle = axis_alignment_angle(robot, name, q, side, roles)
-            if angle <= bound:
-                Q[i], measure[i] = q, np.degrees(angle)
+    for first, side in enumerate(SIDES):
+        rows = np.arange(first, spec.size, len(SIDES))  # target_side(i) == side
+        cols = [leg_indices(robot, name, side)[k] for k in range(roles[0] + 1, roles[1])]
+        kept_q, kept_d = [], []
+        for _round in range(50):
+            need = len(rows) - len(kept_q)
+            if need <= 0:
                 break
-        else:  # pragma: no cover - would mean the family is impossible within the limits
-            raise RuntimeError(f"{spec.name}: could not align the axes within the joint limits")
+            batch = collinear_configurations(robot, name, side, roles, need, rng)
+            direction = rng.normal(size=(len(batch), len(cols)))
+            delta = direction / np.abs(direction).sum(axis=1, keepdims=True) * bound * rng.uniform(size=(len(batch), 1))
+            batch[:, cols] = np.clip(batch[:, cols] + delta, lower[cols], upper[cols])
+            for q in batch:
+                d = family_distance(robot, name, q, side, spec.family)
+                if d <= bound:
+                    kept_q.append(q)
+                    kept_d.append(d)
+        if len(kept_q) < len(rows):  # pragma: no cover - the bound would be far too small
+            raise RuntimeError(f"{spec.name}: too few perturbed postures stay within the bound")
+        if len(rows):
+            Q[rows], measure[rows] = np.array(kept_q[: len(rows)]), kept_d[: len(rows)]
     return Q, measure
 
 
@@ -342,12 +406,9 @@ def generate(spec: WorkloadSpec) -> Workload:
         return _unreachable(robot, spec.robot, rng, spec)
     if spec.family == "reachable":
         Q, measure, measure_name = random_configurations(robot, spec.size, rng), None, ""
-    elif spec.family == "near_singular_knee":
-        Q, measure = _near_straight_knee(robot, spec.robot, rng, spec)
-        measure_name = "knee_bend_deg"
     else:
-        Q, measure = _near_aligned_axes(robot, spec.robot, rng, spec)
-        measure_name = "axis_angle_deg"
+        near = _near_straight_knee if spec.family == "near_singular_knee" else _near_aligned_axes
+        (Q, measure), measure_name = near(robot, spec.robot, rng, spec), "family_distance"
     frames, targets = _targets_of(robot, spec.robot, Q)
     return Workload(spec, names, Q, frames, targets, measure, measure_name)
 

@@ -13,6 +13,7 @@ from bench.lecture import jacobian_speeds as speeds
 from bench.lecture import newton_vs_lm, report_section, run_lecture
 from bench.lecture import singular_postures as singular
 from bench.lecture._common import make_leg
+from bench.workloads import line_residual
 
 
 def _row(rows, approach):
@@ -113,8 +114,7 @@ def test_aligned_families_are_collinear_axes_inside_the_op3_limits():
     leg = make_leg("op3")
     for family, roles in singular.ALIGNED_ROLES.items():
         q = singular.singular_posture(leg, family)
-        leg.robot.forward_kinematics(q)
-        residual, _ = singular._line_residual(leg, roles)
+        residual, _ = line_residual(leg.robot, leg.joints, q[None], roles)
         assert np.linalg.norm(residual) < 1e-12
         lower, upper = leg.robot.joint_limits
         assert np.all((lower <= q) & (q <= upper))

@@ -5,10 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.workloads import (ALIGNED_AXES, FAMILIES, KNEE, START_POLICIES, TARGET_FAMILIES, UNREACHABLE_FACTOR,
-                             WorkloadSpec, axis_alignment_angle, frame_pose, generate, knee_bend_angle, leg_indices,
-                             nominal_configuration, random_configurations, reach_bound, reference_robot, rng_for,
-                             start_configurations, target_side)
+from bench.lecture._common import make_leg
+from bench.workloads import (ALIGNED_AXES, FAMILIES, KNEE, SIDES, SINGULAR_FAMILIES, START_POLICIES, TARGET_FAMILIES,
+                             UNREACHABLE_FACTOR, WorkloadSpec, collinear_axes, collinear_configurations,
+                             family_distance, frame_pose, generate, leg_indices, line_residual, nominal_configuration,
+                             random_configurations, reach_bound, reference_robot, rng_for, start_configurations,
+                             target_side)
+from reference_impl import singularity
 from robots import get_robot_spec, robot_names
 
 N = 12
@@ -35,6 +38,13 @@ def test_same_seed_same_workload_other_seed_other(family):
     data = a.targets if a.targets is not None else a.q
     other = c.targets if c.targets is not None else c.q
     assert not np.allclose(data, other)
+
+
+@pytest.mark.parametrize("family", sorted(SINGULAR_FAMILIES))
+def test_a_single_target_has_one_left_foot_row(family):
+    w = generate(WorkloadSpec(family, "op3", 1, 0))
+    assert w.q.shape == (1, reference_robot("op3").dof) and w.frames == ("l_leg_end",)
+    assert 0.0 <= w.measure[0] <= np.radians(w.spec.max_angle_deg)
 
 
 def test_rng_is_stable_across_runs():
@@ -64,44 +74,108 @@ def test_targets_are_fk_of_the_configurations(workloads, robot, family):
         np.testing.assert_allclose(frame_pose(ref, q, frame), target, atol=1e-15)
 
 
+def sigma_min(leg, q) -> float:
+    """Smallest singular value of the leg's 6×6 foot Jacobian at q."""
+    return float(np.linalg.svd(leg.jacobian(q), compute_uv=False)[-1])
+
+
+def reference_distance(robot, q, side, family) -> float:
+    """reference_impl.singularity's own distance of the leg posture to the family."""
+    ref = reference_robot(robot)
+    distances = singularity.leg_posture_distances(ref, side, q, get_robot_spec(robot).leg_joints[side])
+    return distances[SINGULAR_FAMILIES[family]]
+
+
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_near_straight_knee(workloads, robot):
     w, ref = workloads[(robot, "near_singular_knee")], reference_robot(robot)
     bound = np.radians(w.spec.max_angle_deg)
+    assert w.measure_name == "family_distance"
     for i, q in enumerate(w.q):
         side = target_side(i)
         knee = q[leg_indices(ref, robot, side)[KNEE]]
         assert abs(knee) <= bound
-        bend = knee_bend_angle(ref, robot, q, side)  # geometric, from the joint origins
-        assert bend <= bound + 1e-12
-        assert w.measure[i] == pytest.approx(np.degrees(bend))
+        distance = reference_distance(robot, q, side, "near_singular_knee")  # geometric, from the joint axes
+        assert distance <= bound + 1e-12
+        assert distance == pytest.approx(abs(knee), abs=1e-12)
+        assert w.measure[i] == distance
 
 
-def test_knee_bend_is_geometric():
+def test_knee_distance_is_geometric():
     ref = reference_robot("op3")
     q = nominal_configuration(ref, "op3")  # knees bent by 2·0.3 rad
-    assert knee_bend_angle(ref, "op3", q, "left") == pytest.approx(0.6, abs=1e-9)
-    assert knee_bend_angle(ref, "op3", q, "right") == pytest.approx(0.6, abs=1e-9)
-    assert knee_bend_angle(ref, "op3", np.zeros(ref.dof), "left") == pytest.approx(0.0, abs=1e-12)
+    assert family_distance(ref, "op3", q, "left", "near_singular_knee") == pytest.approx(0.6, abs=1e-9)
+    assert family_distance(ref, "op3", q, "right", "near_singular_knee") == pytest.approx(0.6, abs=1e-9)
+    assert family_distance(ref, "op3", np.zeros(ref.dof), "left", "near_singular_knee") == pytest.approx(0, abs=1e-12)
+
+
+# σ_min of the foot Jacobian relative to the nominal posture's, at reference distance ≤ 3°: measured
+# ≤ 0.24 and ≤ 7.5 × the distance over 4000 samples per family and robot (seeds 0-9; median 0.003-0.045;
+# the knee family ≤ 0.09). Random configurations, and the former parallel-but-offset axis sets, have a
+# median near 1 and reach 2-3.
+SIGMA_RATIO_BOUND = 0.3
+SIGMA_RATIO_PER_DISTANCE = 10.0
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+@pytest.mark.parametrize("family", sorted(SINGULAR_FAMILIES))
+def test_near_singular_families_are_near_singular(workloads, robot, family):
+    """Within the bound by the reference's distance, and the foot Jacobian nearly singular."""
+    w = workloads[(robot, family)]
+    bound = np.radians(w.spec.max_angle_deg)
+    legs = {side: make_leg(robot, side) for side in SIDES}
+    nominal = {side: sigma_min(leg, leg.nominal()) for side, leg in legs.items()}
+    assert w.measure_name == "family_distance"
+    for i, q in enumerate(w.q):
+        side = target_side(i)
+        distance = reference_distance(robot, q, side, family)
+        assert distance <= bound
+        assert w.measure[i] == distance
+        ratio = sigma_min(legs[side], q) / nominal[side]
+        assert ratio < SIGMA_RATIO_BOUND
+        assert ratio <= SIGMA_RATIO_PER_DISTANCE * distance
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("family", sorted(ALIGNED_AXES))
-def test_axis_alignment_families(workloads, robot, family):
-    w, ref = workloads[(robot, family)], reference_robot(robot)
-    bound = np.radians(w.spec.max_angle_deg)
-    for i, q in enumerate(w.q):
-        angle = axis_alignment_angle(ref, robot, q, target_side(i), ALIGNED_AXES[family])
-        assert angle <= bound
-        assert w.measure[i] == pytest.approx(np.degrees(angle))
+@pytest.mark.parametrize("side", SIDES)
+def test_collinear_solutions_are_exactly_singular(robot, family, side):
+    """Distance 0 (the solve before the perturbation): the axes on one line, the Jacobian rank-deficient."""
+    ref, leg = reference_robot(robot), make_leg(robot, side)
+    Q = collinear_configurations(ref, robot, side, ALIGNED_AXES[family], 6, np.random.default_rng(5))
+    lower, upper = ref.joint_limits
+    assert Q.shape == (6, ref.dof) and np.all((Q >= lower) & (Q <= upper))
+    residual, _ = line_residual(ref, leg.joints, Q, ALIGNED_AXES[family])
+    assert np.linalg.norm(residual, axis=1).max() < 1e-12
+    for q in Q:
+        assert reference_distance(robot, q, side, family) < 1e-9
+        assert sigma_min(leg, q) < 1e-9
+        hits = singularity.classify_leg_posture(ref, side, q, joints=leg.joints)
+        assert SINGULAR_FAMILIES[family] in {hit.family for hit in hits}
 
 
-def test_random_configurations_are_not_near_singular():
-    # Sanity of the families: in random configurations these axes are rarely that close.
+def test_collinear_axes_respects_the_limits_and_reports_failures():
     ref = reference_robot("op3")
+    joints = get_robot_spec("op3").leg_joints["left"]
+    starts = random_configurations(ref, 200, np.random.default_rng(2))
+    Q, ok = collinear_axes(ref, joints, starts, ALIGNED_AXES["near_singular_roll_roll"])
+    lower, upper = ref.joint_limits
+    assert np.all((Q >= lower) & (Q <= upper))  # every iterate, converged or not
+    assert 0 < ok.sum() < len(ok)  # some starts fail inside the limits: hence the retries
+    residual = np.linalg.norm(line_residual(ref, joints, Q, ALIGNED_AXES["near_singular_roll_roll"])[0], axis=1)
+    assert residual[ok].max() <= 1e-12 < residual[~ok].min()
+    untouched = [ref.joint_index(j) for j in joints[:2] + joints[5:]] + leg_indices(ref, "op3", "right")
+    np.testing.assert_array_equal(Q[:, untouched], starts[:, untouched])
+
+
+@pytest.mark.parametrize("robot", ROBOTS)
+def test_random_configurations_are_not_near_singular(robot):
+    # Sanity of the families: in random configurations these postures are rarely that close.
+    ref = reference_robot(robot)
     Q = random_configurations(ref, 200, np.random.default_rng(0))
-    angles = [axis_alignment_angle(ref, "op3", q, "left", ALIGNED_AXES["near_singular_yaw_roll"]) for q in Q]
-    assert np.mean(np.degrees(angles) <= 3.0) < 0.1
+    for family in ALIGNED_AXES:
+        distances = [family_distance(ref, robot, q, "left", family) for q in Q]
+        assert np.mean(np.degrees(distances) <= 3.0) < 0.05
 
 
 @pytest.mark.parametrize("robot", ROBOTS)

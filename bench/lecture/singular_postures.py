@@ -9,6 +9,8 @@ exactly (knee = 0; or the two axes made collinear by Gauss-Newton), one joint
 is swept through it, and every measure of reference_impl.singularity is
 tabulated against the distance to the singular posture; then each measure is
 timed on the same 6×6 Jacobians and checked for flagging each singular point.
+The collinear-axes solver is bench.workloads.collinear_axes, the one the
+near-singular IK workloads start from.
 
 "Aligned" means collinear (the same line): two joints on one line have equal
 Jacobian columns up to sign, so J loses rank. Parallel but apart is not
@@ -26,7 +28,7 @@ import pandas as pd
 
 from reference_impl import singularity
 
-from ..workloads import ANK_PITCH, ANK_ROLL, HIP_ROLL, HIP_YAW, KNEE, joint_origin, world_axis
+from ..workloads import ANK_PITCH, ANK_ROLL, HIP_ROLL, HIP_YAW, KNEE, collinear_axes
 from ._common import Leg, make_leg, median_time_us
 
 # short key -> the family's name in reference_impl.singularity (its classifier's words)
@@ -51,44 +53,17 @@ def measure_values(J: np.ndarray) -> dict[str, float]:
 
 
 # -- the singular postures ------------------------------------------------------------
-def _line_residual(leg: Leg, roles: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
-    """r = [a_i × a_j; a_i × (p_j − p_i)] (zero iff joint j's axis lies on joint i's line) and ∂r/∂q
-    over the joints between i and j: turning joint k moves a_j by a_k × a_j, p_j by a_k × (p_j − p_k)."""
-    robot, joints = leg.robot, leg.joints
-    a_i, p_i = world_axis(robot, joints[roles[0]]), joint_origin(robot, joints[roles[0]])
-    a_j, p_j = world_axis(robot, joints[roles[1]]), joint_origin(robot, joints[roles[1]])
-    r = np.concatenate([np.cross(a_i, a_j), np.cross(a_i, p_j - p_i)])
-    columns = []
-    for k in range(roles[0] + 1, roles[1]):
-        a_k, p_k = world_axis(robot, joints[k]), joint_origin(robot, joints[k])
-        columns.append(np.concatenate([np.cross(a_i, np.cross(a_k, a_j)),
-                                       np.cross(a_i, np.cross(a_k, p_j - p_k))]))
-    return r, np.stack(columns, axis=1)
-
-
-def collinear_axes(leg: Leg, q: np.ndarray, roles: tuple[int, int], tol: float = 1e-15,
-                   max_iter: int = 50) -> np.ndarray:
-    """Gauss-Newton (minimum-norm steps) on the joints between roles until the two axes are collinear."""
-    q = np.asarray(q, dtype=float).copy()
-    cols = [leg.columns[k] for k in range(roles[0] + 1, roles[1])]
-    for _ in range(max_iter):
-        leg.robot.forward_kinematics(q)
-        r, dr = _line_residual(leg, roles)
-        if np.linalg.norm(r) < tol:
-            return q
-        q[cols] -= np.linalg.lstsq(dr, r, rcond=None)[0]
-    leg.robot.forward_kinematics(q)
-    residual = np.linalg.norm(_line_residual(leg, roles)[0])
-    if residual > 1e-12:
-        raise RuntimeError(f"{leg.name}: could not align the axes {roles} (residual {residual:.3g})")
-    return q
-
-
 def singular_posture(leg: Leg, family: str) -> np.ndarray:
-    """The exact singular posture of a family (full joint vector)."""
+    """The exact singular posture of a family (full joint vector, inside the joint limits):
+    the sagittal guess, made exactly collinear by bench.workloads.collinear_axes for the
+    aligned-axes families."""
     q = leg.sagittal_posture(SAGITTAL_GUESS[family])
     if family in ALIGNED_ROLES:
-        q = collinear_axes(leg, q, ALIGNED_ROLES[family])
+        Q, ok = collinear_axes(leg.robot, leg.joints, q[None], ALIGNED_ROLES[family])
+        if not ok[0]:
+            raise RuntimeError(f"{leg.name}: could not make the axes {ALIGNED_ROLES[family]} collinear "
+                               f"from the guess {SAGITTAL_GUESS[family]}")
+        q = Q[0]
     return q
 
 
