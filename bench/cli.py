@@ -279,6 +279,7 @@ STEPS = (
     Step("timing", "bench.cli:step_timing", "pytest-benchmark FK/Jacobian/IK/batch timings (timing.csv)"),
     Step("ik", "bench.cli:step_ik", "IK protocol over the workloads (ik_runs.csv, ik_summary.csv)"),
     Step("lecture", "bench.lecture:run_step", "the lecture's experiments and figures"),
+    Step("fast_targets", "bench.fast_targets:run_step", "fast-path targets side by side (fast_targets.csv)"),
     Step("report", "bench.report:run_step", "REPORT.md and plots from the CSVs"),
 )
 

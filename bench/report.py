@@ -38,6 +38,7 @@ MISSING = "—"
 # (a module not written yet is left out). One line per section.
 EXTRA_SECTIONS = (
     "bench.lecture:report_section",
+    "bench.fast_targets:report_section",
 )
 
 

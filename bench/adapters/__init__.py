@@ -19,10 +19,13 @@ from .placo_adapter import PlacoAdapter
 from .pytorch_kinematics_adapter import PytorchKinematicsAdapter, PytorchKinematicsCudaAdapter
 from .reference import ReferenceAdapter
 from .reference_batched import ReferenceBatchedAdapter
+from .reference_fast import ReferenceFastNumbaAdapter, ReferenceFastNumpyAdapter
 
 ADAPTERS: dict[str, type[Adapter]] = {
     "reference": ReferenceAdapter,
     "reference_batched": ReferenceBatchedAdapter,
+    "reference_fast_numpy": ReferenceFastNumpyAdapter,
+    "reference_fast_numba": ReferenceFastNumbaAdapter,
     "pinocchio": PinocchioAdapter,
     "placo": PlacoAdapter,
     "pytorch_kinematics_cpu": PytorchKinematicsAdapter,

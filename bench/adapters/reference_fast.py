@@ -1,0 +1,217 @@
+"""The reference implementation's fast paths (reference_impl.fast) behind the suite's interface.
+
+Two adapters, so that each gets its own row in the tables:
+
+  * "reference_fast_numpy": fk_numpy / analytic_batch / lm_batch, numpy only
+    (always available).
+  * "reference_fast_numba": the compiled kernels (kernels_numba); raises
+    AdapterUnavailable("not installed: numba") where numba is missing. Its
+    single-configuration calls go through kernels_numba.SingleCall (one per
+    frame, cached); the first call of each kernel compiles it (seconds), so time
+    it after a warm-up (bench/fast_targets.py reports compile times on their own).
+
+Conventions are already the suite's (float64, root link = world, Jacobian rows
+[v; ω] about the frame origin in world axes, reference joint order); the fast
+paths return the full 6 × dof Jacobian with zero columns off the frame's route.
+
+IK methods:
+  * "lm": ik.py's Levenberg-Marquardt (same W_E, w̄, stopping rule ‖e‖ < tol) on
+    arrays of targets; tol = min(position_tol, rotation_tol); joint limits are not
+    enforced (capabilities.ik_joint_limits False: success needs q inside them);
+    the time limit cannot be checked inside a batched solve (recorded).
+  * "analytic": the closed-form leg IK of reference_impl.analytic for the foot
+    frames of robots that have one (spec.feet), batched.
+ik_batch solves all targets of one frame in one call (targets share the frame).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ._common import as_batch, as_configuration, as_pose, frame_list, unknown_frame
+from .base import Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings, NotSupported
+from .reference import side_of
+
+
+class ReferenceFastNumpyAdapter(Adapter):
+    """reference_impl.fast with numpy: structure-of-arrays batches, no compiled code."""
+
+    name = "reference_fast_numpy"
+    library = "humanoid-leg-kinematics-bench"
+    capabilities = Capabilities(batched=True, mass=False, ik_joint_limits=False)
+    ik_methods = ("lm", "analytic")
+
+    @classmethod
+    def unavailable_reason(cls) -> str:
+        return ""
+
+    def __init__(self, spec):
+        super().__init__(spec)
+        from reference_impl import fast, load_robot
+
+        self.fast = fast
+        self.robot = load_robot(spec.urdf)
+        self.layout = fast.compile_layout(self.robot)
+        self.joint_names = list(self.layout.joint_names)
+        self._legs: dict[str, object] = {}
+        if not self._has_closed_form():
+            self.ik_methods = ("lm",)
+
+    # -- backend hooks (the numba adapter overrides these) ---------------------------------
+    def _fk_batch(self, Q):
+        return self.fast.fk_numpy.fk_batch(self.layout, Q)
+
+    def _jacobian_batch(self, Q, frame):
+        return self.fast.fk_numpy.jacobian_batch(self.layout, Q, frame)
+
+    def _lm(self, frame, targets, starts, tol, max_iter):
+        return self.fast.lm_batch.lm_batch(self.layout, frame, targets, starts, tol=tol, max_iter=max_iter)
+
+    def _leg_ik(self, constants, targets):
+        return self.fast.analytic_batch.leg_ik_batch(constants, targets)
+
+    # -- kinematics ---------------------------------------------------------------------
+    def _check_frame(self, frame) -> int:
+        if not isinstance(frame, str) or frame not in self.layout.link_names:
+            raise unknown_frame(self.name, frame, self.spec.name)
+        return self.layout.link_index(frame)
+
+    def fk_batch(self, Q, frames: Sequence[str]) -> np.ndarray:
+        index = [self._check_frame(f) for f in frame_list(frames)]
+        p, R = self._fk_batch(as_batch(Q, len(self.joint_names)))
+        return self.fast.fk_numpy.poses(p, R, index)
+
+    def jacobian_batch(self, Q, frame: str) -> np.ndarray:
+        self._check_frame(frame)
+        return np.asarray(self._jacobian_batch(as_batch(Q, len(self.joint_names)), frame))
+
+    def fk(self, q, frames: Sequence[str]) -> np.ndarray:
+        return self.fk_batch(as_configuration(q, len(self.joint_names))[None], frames)[0]
+
+    def jacobian(self, q, frame: str) -> np.ndarray:
+        return self.jacobian_batch(as_configuration(q, len(self.joint_names))[None], frame)[0]
+
+    # -- IK -----------------------------------------------------------------------------
+    def _has_closed_form(self) -> bool:
+        try:
+            self._leg_constants(next(iter(self.spec.feet.values())))
+        except (ValueError, StopIteration):
+            return False
+        return True
+
+    def _leg_constants(self, frame: str):
+        if frame not in self._legs:
+            from reference_impl.analytic import LegGeometry
+
+            side = side_of(self.spec, frame)
+            geometry = LegGeometry.from_robot(self.robot, frame, self.spec.leg_joints[side])
+            self._legs[frame] = (geometry, self.fast.analytic_batch.LegConstants.from_geometry(geometry))
+        return self._legs[frame]
+
+    def ik(self, target, frame: str, q0, settings: IKSettings, method: str) -> IKOutcome:
+        return self.ik_batch(as_pose(target)[None], frame, q0, settings, method)[0]
+
+    def ik_batch(self, targets, frame: str, q0, settings: IKSettings, method: str) -> list[IKOutcome]:
+        if method not in self.ik_methods:
+            raise NotSupported(f"{self.name}: IK method {method!r} not offered; use one of {self.ik_methods}")
+        self._check_frame(frame)
+        targets = np.stack([as_pose(T) for T in np.asarray(targets, dtype=float)])
+        dof = len(self.joint_names)
+        starts = as_batch(np.broadcast_to(np.asarray(q0, dtype=float), (len(targets), dof)), dof)
+        if method == "analytic":
+            geometry, constants = self._leg_constants(frame)
+            out = self._leg_ik(constants, targets)
+            index = [self.joint_names.index(j) for j in geometry.joints]
+            Q = starts.copy()
+            Q[:, index] = out.q
+            used = "closed form, batched (no iteration, no tolerance)"
+            return [IKOutcome(q=q, library_success=bool(ok), iterations=0,
+                              message=f"branch {int(b)}" if ok else "no branch reachable within the limits",
+                              settings_used=used)
+                    for q, ok, b in zip(Q, out.success, out.branch)]
+        tol = min(settings.position_tol, settings.rotation_tol)
+        out = self._lm(frame, targets, starts, tol, settings.max_iter)
+        used = (f"tol {tol:g} on ‖e‖ (min of position/rotation), max_iter {settings.max_iter}, "
+                "ik.lm_weights W_E and w̄, no time limit inside the batch, joint limits not enforced")
+        return [IKOutcome(q=q, library_success=bool(ok), iterations=int(it),
+                          message=f"‖e‖ = {err:.3g} after {int(it)} iterations", settings_used=used)
+                for q, ok, it, err in zip(out.q, out.success, out.iterations, out.error_norm)]
+
+
+class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
+    """reference_impl.fast's compiled kernels (numba, single thread)."""
+
+    name = "reference_fast_numba"
+
+    @classmethod
+    def unavailable_reason(cls) -> str:
+        from reference_impl.fast import numba_status
+
+        return numba_status()
+
+    def __init__(self, spec):
+        from reference_impl.fast import FastPathUnavailable, numba_kernels
+
+        try:
+            self.kernels = numba_kernels()
+        except FastPathUnavailable as exc:
+            raise AdapterUnavailable(str(exc)) from exc
+        super().__init__(spec)
+        self._single: dict[str, object] = {}
+        self.compile_seconds = self._compile()
+
+    def _compile(self) -> dict[str, float]:
+        """Compile every kernel now (seconds, once per process), so that no timing and no
+        IK time limit includes numba's first-call compilation; seconds per kernel."""
+        import time
+
+        frame = next(iter(self.spec.feet.values()), self.layout.link_names[-1])
+        times = self.kernels.compile_all(self.layout, frame)
+        self._single[frame] = times.pop("single")
+        q0 = np.zeros(len(self.joint_names))
+        target = self.fk(q0, [frame])
+        for method in self.ik_methods:
+            started = time.perf_counter()
+            self.ik_batch(target, frame, q0, IKSettings(max_iter=1), method)
+            times[f"ik_{method}"] = time.perf_counter() - started
+        return times
+
+    @property
+    def version(self) -> str:
+        from importlib.metadata import PackageNotFoundError, version
+
+        try:
+            return f"{version(self.library)} (numba {version('numba')})"
+        except PackageNotFoundError:
+            return "not installed"
+
+    def _fk_batch(self, Q):
+        return self.kernels.fk_batch(self.layout, Q)
+
+    def _jacobian_batch(self, Q, frame):
+        return self.kernels.jacobian_batch(self.layout, Q, frame)
+
+    def _lm(self, frame, targets, starts, tol, max_iter):
+        return self.kernels.lm_batch_solve(self.layout, frame, targets, starts, tol=tol, max_iter=max_iter)
+
+    def _leg_ik(self, constants, targets):
+        return self.kernels.leg_ik_batch(constants, targets)
+
+    def single_call(self, frame: str):
+        """The cached kernels_numba.SingleCall of frame (compiled on first use)."""
+        self._check_frame(frame)
+        if frame not in self._single:
+            self._single[frame] = self.kernels.SingleCall(self.layout, frame)
+        return self._single[frame]
+
+    def fk(self, q, frames: Sequence[str]) -> np.ndarray:
+        frames = frame_list(frames)
+        index = [self._check_frame(f) for f in frames]
+        one = self.single_call(frames[0] if frames else self.layout.link_names[0])
+        p, R = one.fk(as_configuration(q, len(self.joint_names)))
+        return self.fast.fk_numpy.poses(p[None], R[None], index)[0]
+
+    def jacobian(self, q, frame: str) -> np.ndarray:
+        return self.single_call(frame).jacobian(as_configuration(q, len(self.joint_names))).copy()
