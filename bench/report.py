@@ -32,6 +32,13 @@ KNOWN_ISSUES = (
                            "profile's tolerances; it prints 'Unknown tag' warnings for some URDF tags."),
     ("pinocchio", "No IK solver: the adapter runs the CLIK loop of its documentation, which ignores joint "
                   "limits. getFrameId of an unknown name returns nframes silently (the adapter checks)."),
+    ("pinocchio", "With a fixed base the root link's inertia sits on the universe joint, which "
+                  "computeTotalMass / centerOfMass ignore (OP3: the 1.349 kg body_link is missing); the "
+                  "adapter evaluates mass and COM on a free-flyer model at the identity pose."),
+    ("ROBOTIS C++ kinematics", "Its closed-form leg IK misses its own forward kinematics by 1.0e-4 m (it "
+                               "leaves out the sole's 0.1 mm x offset) and returns ok with NaN angles for "
+                               "the 8 unreachable targets of the recorded 200; its knee origin is 0.1 mm off "
+                               "the URDF's (tests/test_robotis_cpp.py)."),
 )
 MISSING = "—"
 # Sections other modules contribute: "module:function(out_dir) -> markdown", imported lazily
@@ -134,7 +141,10 @@ def timing_section(timing: pd.DataFrame | None, out: Path) -> str:
         return "\n".join(lines + ["Not run yet (`python -m bench timing`).", ""])
     lines += ["pytest-benchmark, GC disabled, calibrated pedantic rounds (many iterations per round for fast "
               "calls). Cells: median per call (IQR); batched rows are per configuration. "
-              "`loop` = the library has no batch API and the adapter loops in Python.", ""]
+              "`loop` = the library has no batch API and the adapter loops in Python. Every call goes "
+              "through the suite's adapter (joint order by name, 4×4 poses, 6×n Jacobians), so single "
+              "calls include that conversion; the bare library calls, side by side, are in "
+              "*Fast-path targets* below.", ""]
     for robot, part in timing.groupby("robot", sort=False):
         lines += [f"### {robot}", ""]
         cells = _timing_cells(part)
@@ -262,6 +272,8 @@ def derived_issues(conformance, timing, summary, position_tol: float = 1e-9) -> 
         )
         for metric, text in checks:
             rows = ran[(ran["metric"] == metric) & (ran["value"] > 0)]
+            if metric == "limit_violation_rate":  # every unreachable solve fails: its angles say nothing
+                rows = rows[rows["workload"] != "unreachable"]
             for (library, method, robot), group in rows.groupby(["library", "method", "robot"], sort=False):
                 worst = group.loc[group["value"].idxmax()]
                 where = f"{worst['workload']} targets, {worst['start_policy']} start, {worst['setting']} tolerances"
@@ -290,7 +302,8 @@ def derived_issues(conformance, timing, summary, position_tol: float = 1e-9) -> 
 
 
 def issues_section(issues: list[tuple[str, str]]) -> str:
-    lines = ["## Known library issues", "", "From this run's data:", ""]
+    lines = ["## Known library issues", "", "From this run's data (limit violations counted on reachable and "
+             "near-singular targets only):", ""]
     lines += [f"- **{who}**: {what}" for who, what in issues] or ["- none found"]
     lines += ["", "Curated (setup findings, see `bench/report.py` KNOWN_ISSUES):", ""]
     lines += [f"- **{who}**: {what}" for who, what in KNOWN_ISSUES]

@@ -70,9 +70,11 @@ def run_lecture(out_dir: Path, quick: bool = False, *, adapters: Sequence[str] |
 
 def run_step(ctx) -> list[Path]:
     """The benchmark CLI's `lecture` step: the peers among ctx.libraries, the lecture's robots among
-    ctx.robots, quick unless the profile is full. Returns the files written."""
+    ctx.robots. Both profiles run the lecture's own setup (81 targets in 5 mm steps, the full
+    measure sweeps): it takes about 20 s, and a figure is only a reproduction at the slide's
+    resolution. Returns the files written."""
     peers = tuple(name for name in ctx.libraries if name in PEERS)
     robots = tuple(name for name in ROBOTS if name in ctx.robots)
-    frames = run_lecture(ctx.out, quick=ctx.profile.quick, adapters=peers, robots=robots)
+    frames = run_lecture(ctx.out, quick=False, adapters=peers, robots=robots)
     pngs = [ctx.out / f"{name}.png" for name in OUTPUT_PLOTS]
     return [ctx.out / f"{name}.csv" for name in frames] + [p for p in pngs if p.is_file()]
