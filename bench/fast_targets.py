@@ -177,12 +177,10 @@ def _peer(name: str, spec):
 
 
 # -- compile times --------------------------------------------------------------------------------
-def compile_rows(rows: Rows, s: Setup) -> None:
-    if s.nb is None:
-        rows.info("compile", "numba", "first-call compile time", np.nan, "s", s.numba_reason)
-        return
+def first_call_times(s: Setup) -> dict:
+    """Seconds of each kernel's first call in this process (its compilation), plus "single":
+    the SingleCall built on the way. Only a fresh process measures compilation: see compile_rows."""
     times = s.nb.compile_all(s.layout, FRAME)
-    s.single = times.pop("single")
     foot_targets = s.reachable.targets[:2]
     constants = leg_constants(s, FRAME)
     t0 = time.perf_counter()
@@ -191,9 +189,31 @@ def compile_rows(rows: Rows, s: Setup) -> None:
     t0 = time.perf_counter()
     s.nb.lm_batch_solve(s.layout, FRAME, foot_targets, s.q0)
     times["lm_batch"] = time.perf_counter() - t0
+    return times
+
+
+def compile_times_in_fresh_process(seed: int) -> dict[str, float]:
+    """first_call_times in a new Python process: the benchmark's earlier steps (or a test) may
+    already have compiled the kernels in this one, and a cached kernel costs microseconds."""
+    import json
+    import subprocess
+
+    script = ("import json; from bench import fast_targets as f; "
+              f"t = f.first_call_times(f.Setup({int(seed)}, f.QUICK)); t.pop('single'); print(json.dumps(t))")
+    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def compile_rows(rows: Rows, s: Setup) -> None:
+    if s.nb is None:
+        rows.info("compile", "numba", "first-call compile time", np.nan, "s", s.numba_reason)
+        return
+    times = compile_times_in_fresh_process(s.seed)
+    s.single = first_call_times(s).pop("single")  # this process's kernels, compiled before any timing
     for kernel, seconds in times.items():
         rows.info("compile", "numba", f"first-call compile time: {kernel}", seconds, "s",
-                  "numba.njit, cache=False: compiled once per process, excluded from every timing")
+                  "numba.njit, cache=False, measured in a fresh process: compiled once per process, "
+                  "excluded from every timing")
     rows.info("compile", "numba", "first-call compile time: total", sum(times.values()), "s",
               "all kernels above")
 
@@ -568,12 +588,12 @@ def markdown(frame: pd.DataFrame, meta: dict, heading: str = "#") -> str:
     fmt = lambda v: "" if pd.isna(v) else f"{v:.4g}"  # noqa: E731
     table = pd.DataFrame({
         "target": judged["target"], "path": judged["path"], "metric": judged["metric"],
-        "value": [f"{fmt(v)} {u}".strip() for v, u in zip(judged["reference_value"], judged["unit"].fillna(""))],
-        "peer": judged["peer"].fillna(""), "peer_value": judged["peer_value"].map(fmt),
+        "value": [f"{fmt(v)} {u}".strip() for v, u in zip(judged["reference_value"], judged["unit"].astype(object).fillna(""))],
+        "peer": judged["peer"].astype(object).fillna(""), "peer_value": judged["peer_value"].map(fmt),
         "ratio": judged["ratio"].map(fmt),
         "needed": [f"{c} {fmt(t)}" for c, t in zip(judged["comparison"], judged["threshold"])],
         "reached": ["yes" if bool(r) else "NOT reached" for r in judged["reached"]],
-        "note": judged["note"].fillna(""),
+        "note": judged["note"].astype(object).fillna(""),
     }).rename(columns=TABLE_COLUMNS)
     table = table.map(lambda v: v.replace("|", "\\|") if isinstance(v, str) else v)  # keep the table intact
     machine = meta.get("cpu", frame["machine"].iloc[0] if len(frame) else "")
@@ -605,6 +625,8 @@ def report_section(out_dir) -> str:
 
 def run_step(ctx) -> list[Path]:
     """The benchmark CLI's step: evaluate_fast_targets into ctx.out with the run's profile and seed."""
-    evaluate_fast_targets(ctx.out, quick=ctx.profile.quick, seed=ctx.seed, metadata=ctx.metadata("fast_targets"))
+    # The full repeat counts in both profiles: about a minute, and medians of 15 rounds are
+    # steadier on a shared machine than of 5.
+    evaluate_fast_targets(ctx.out, quick=False, seed=ctx.seed, metadata=ctx.metadata("fast_targets"))
     out = Path(ctx.out)
     return [out / "fast_targets.csv", out / "fast_targets.md"]
