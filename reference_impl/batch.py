@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .rotation import rotation_angle
+
 
 def _joint_arrays(robot, Q) -> np.ndarray:
     """Q as a finite float array of shape (N, dof); ValueError naming the problem."""
@@ -95,8 +97,4 @@ def jacobian_batch(robot, Q, link: str) -> np.ndarray:
 
 def rotation_angle_batch(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
     """rotation.rotation_angle for stacks (..., 3, 3): the angle of R_aᵀ R_b in [0, π]."""
-    R = np.swapaxes(R_a, -1, -2) @ R_b
-    cos_angle = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    sin_vec = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
-                        R[..., 1, 0] - R[..., 0, 1]], -1) / 2.0
-    return np.arctan2(np.linalg.norm(sin_vec, axis=-1), cos_angle)
+    return np.asarray(rotation_angle(R_a, R_b))

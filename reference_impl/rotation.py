@@ -69,12 +69,18 @@ def rotation_log(R: np.ndarray) -> np.ndarray:
     return angle * n
 
 
-def rotation_angle(R_a: np.ndarray, R_b: np.ndarray) -> float:
-    """Angle of R_aᵀ R_b, i.e. the norm of its log map (radians, in [0, π])."""
-    R = np.asarray(R_a).T @ np.asarray(R_b)
-    cos_angle = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    sin_vec = np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]]) / 2.0
-    return float(np.arctan2(np.linalg.norm(sin_vec), cos_angle))
+def rotation_angle(R_a: np.ndarray, R_b: np.ndarray):
+    """Angle of R_aᵀ R_b, i.e. the norm of its log map (radians, in [0, π]).
+
+    atan2(|axial part|, (tr − 1)/2), robust at 0 and π. Stacks (..., 3, 3) give
+    an array of angles; a single pair gives a float.
+    """
+    R = np.swapaxes(np.asarray(R_a, dtype=float), -1, -2) @ np.asarray(R_b, dtype=float)
+    cos_angle = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    sin_vec = np.stack([R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0],
+                        R[..., 1, 0] - R[..., 0, 1]], -1) / 2.0
+    angle = np.arctan2(np.linalg.norm(sin_vec, axis=-1), cos_angle)
+    return float(angle) if angle.ndim == 0 else angle
 
 
 def is_rotation(R, tol: float = 1e-9) -> bool:

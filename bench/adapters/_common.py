@@ -134,13 +134,11 @@ def as_batch(Q, n: int) -> np.ndarray:
 
 
 def as_pose(T) -> np.ndarray:
-    """T as a finite 4×4 homogeneous matrix (bottom row 0 0 0 1)."""
-    T = np.asarray(T, dtype=float)
-    if T.shape != (4, 4) or not np.all(np.isfinite(T)):
-        raise ValueError(f"target must be a finite 4x4 pose, got shape {T.shape}")
-    if not np.allclose(T[3], [0.0, 0.0, 0.0, 1.0]):
-        raise ValueError(f"target's last row must be [0 0 0 1], got {T[3]}")
-    return T
+    """T as a 4×4 rigid transform: finite, bottom row 0 0 0 1, a proper rotation
+    (reference_impl.ik.as_pose; ValueError naming the problem otherwise)."""
+    from reference_impl.ik import as_pose as checked_pose
+
+    return checked_pose(T)
 
 
 def as_starts(q0, n_targets: int, n: int) -> np.ndarray:
@@ -178,13 +176,10 @@ def unknown_frame(library: str, frame, robot: str = "") -> ValueError:
 
 # -- pose errors ------------------------------------------------------------------------
 def rotation_angles(R_a: np.ndarray, R_b: np.ndarray) -> np.ndarray:
-    """Angle of R_aᵀR_b for stacks (..., 3, 3): atan2(|axial part|, (tr − 1)/2), in [0, π]."""
-    R = np.swapaxes(np.asarray(R_a), -1, -2) @ np.asarray(R_b)
-    cos = np.clip((np.trace(R, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
-    axial = np.stack(
-        [R[..., 2, 1] - R[..., 1, 2], R[..., 0, 2] - R[..., 2, 0], R[..., 1, 0] - R[..., 0, 1]], axis=-1
-    ) / 2.0
-    return np.arctan2(np.linalg.norm(axial, axis=-1), cos)
+    """Angle of R_aᵀR_b for stacks (..., 3, 3), in [0, π] (the reference's formula)."""
+    from reference_impl.rotation import rotation_angle
+
+    return np.asarray(rotation_angle(R_a, R_b))
 
 
 def pose_error(T: np.ndarray, target: np.ndarray) -> tuple[float, float]:
