@@ -17,7 +17,8 @@ import pandas as pd  # noqa: E402
 MARKERS = {"nominal": "o", "random": "^"}
 
 
-def _png(fig) -> bytes:
+def figure_png(fig) -> bytes:
+    """The figure as PNG bytes (closed afterwards), for an atomic write by the caller."""
     buffer = io.BytesIO()
     fig.savefig(buffer, format="png", dpi=110)
     plt.close(fig)
@@ -44,7 +45,7 @@ def timing_vs_batch(timing: pd.DataFrame, robot: str) -> bytes | None:
             ax.legend(fontsize=8)
     axes[0].set_ylabel("median time per configuration [µs]")
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)
 
 
 def ik_success_vs_time(summary: pd.DataFrame, robot: str, profile: str, workload: str = "reachable") -> bytes | None:
@@ -67,4 +68,4 @@ def ik_success_vs_time(summary: pd.DataFrame, robot: str, profile: str, workload
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0)
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)

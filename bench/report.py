@@ -166,12 +166,17 @@ def timing_section(timing: pd.DataFrame | None, out: Path) -> str:
             lines += ["Batched, per configuration:", "",
                       markdown(batch.pivot_table(index=["operation", "N"], columns="library", values="cell",
                                                  aggfunc="first").reset_index(), index=False), ""]
-        png = plots.timing_vs_batch(timing, robot)
-        if png:
-            name = f"timing_batch_{robot}.png"
-            atomic_write_bytes(out / name, png)
-            lines += [f"![per-configuration time vs batch size, {robot}]({name})", ""]
+        lines += _figure(out, f"timing_batch_{robot}.png", plots.timing_vs_batch(timing, robot),
+                         f"per-configuration time vs batch size, {robot}")
     return "\n".join(lines)
+
+
+def _figure(out: Path, name: str, png: bytes | None, caption: str) -> list[str]:
+    """Write a plot next to the report and return its markdown lines ([] without a plot)."""
+    if not png:
+        return []
+    atomic_write_bytes(out / name, png)
+    return [f"![{caption}]({name})", ""]
 
 
 def _timing_cells(part: pd.DataFrame) -> pd.DataFrame:
@@ -236,11 +241,9 @@ def ik_section(summary: pd.DataFrame | None, meta: dict, out: Path) -> str:
         for workload, group in part.groupby("workload", sort=False):
             lines += [f"### {robot}, {profile} tolerances, {workload} targets", "",
                       markdown(_ik_table(group).reset_index(), index=False), ""]
-        png = plots.ik_success_vs_time(summary, robot, profile)
-        if png:
-            name = f"ik_success_vs_time_{robot}_{profile}.png"
-            atomic_write_bytes(out / name, png)
-            lines += [f"![IK success vs median time, {robot}, {profile}]({name})", ""]
+        lines += _figure(out, f"ik_success_vs_time_{robot}_{profile}.png",
+                         plots.ik_success_vs_time(summary, robot, profile),
+                         f"IK success vs median time, {robot}, {profile}")
     return "\n".join(lines)
 
 

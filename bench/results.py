@@ -213,29 +213,12 @@ _FILE_MODE = _default_file_mode()
 
 
 def atomic_write_text(path: Path, text: str) -> Path:
-    """Write text to path atomically (temp file on the same file system + os.replace)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp_dir = path.parent / ".tmp"
-    tmp_dir.mkdir(exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=tmp_dir, prefix=path.name + ".")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-            handle.write(text)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp, _FILE_MODE)  # mkstemp makes 0600; results are ordinary files
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    finally:
-        _remove_if_empty(tmp_dir)
-    return path
+    """Write text (UTF-8) to path atomically; see atomic_write_bytes."""
+    return atomic_write_bytes(path, text.encode("utf-8"))
 
 
 def atomic_write_bytes(path: Path, data: bytes) -> Path:
-    """Binary twin of atomic_write_text (used for PNG plots)."""
+    """Write data to path atomically: a temp file on the same file system, fsync, os.replace."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp_dir = path.parent / ".tmp"
@@ -244,7 +227,9 @@ def atomic_write_bytes(path: Path, data: bytes) -> Path:
     try:
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
-        os.chmod(tmp, _FILE_MODE)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, _FILE_MODE)  # mkstemp makes 0600; results are ordinary files
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)

@@ -14,6 +14,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import pandas as pd  # noqa: E402
 
+from ..plots import figure_png  # noqa: E402
 from .newton_vs_lm import ANGLE_COLUMNS, BOUND_DEG  # noqa: E402
 from .singular_postures import FAMILIES, MEASURE_COLUMNS  # noqa: E402
 
@@ -21,13 +22,6 @@ REFERENCE_STYLE = {"newton": ("tab:red", "-"), "lm": ("tab:blue", "-"), "dls": (
                    "analytic": ("black", ":")}
 PEER_COLORS = ("tab:purple", "tab:orange", "tab:brown", "tab:olive", "tab:cyan")
 PANEL_TITLES = ("hip pitch", "knee", "ankle pitch")
-
-
-def _png(fig) -> bytes:
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png", dpi=110)
-    plt.close(fig)
-    return buffer.getvalue()
 
 
 def newton_vs_lm_figure(frame: pd.DataFrame) -> bytes:
@@ -71,7 +65,7 @@ def newton_vs_lm_figure(frame: pd.DataFrame) -> bytes:
     fig.suptitle(f"Newton vs Levenberg-Marquardt through the straight-knee singularity — {robot} "
                  "(10 iterations per target, warm start; grey: last reachable target)")
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)
 
 
 def singularity_measures_figure(frame: pd.DataFrame) -> bytes:
@@ -103,4 +97,4 @@ def singularity_measures_figure(frame: pd.DataFrame) -> bytes:
     fig.suptitle("Singularity measures vs distance to the singular posture (|det| = manipulability and "
                  "LU ≈ QR minima overlap)", fontsize=10)
     fig.tight_layout()
-    return _png(fig)
+    return figure_png(fig)
