@@ -49,11 +49,19 @@ class Profile:
     timing_min_rounds: int
     timing_max_rounds: int
     batch_sizes: tuple[int, ...] = (1, 100, 10_000)
+    # robots whose IK workloads are smaller than the profile's: (robot, reachable, near-singular, unreachable)
+    ik_smaller: tuple[tuple[str, int, int, int], ...] = ()
     ik_runs_file: str = "ik_runs.csv"  # the full profile's per-solve table is gzip-compressed (~10x)
 
     @property
     def quick(self) -> bool:
         return self.name == "quick"
+
+    def ik_sizes(self, robot: str) -> dict[str, int]:
+        """Targets per IK workload of robot: reachable, near_singular (each of its families), unreachable."""
+        sizes = (self.ik_reachable, self.ik_near_singular, self.ik_unreachable)
+        sizes = next((tuple(row[1:]) for row in self.ik_smaller if row[0] == robot), sizes)
+        return {"reachable": sizes[0], "near_singular": sizes[1], "unreachable": sizes[2]}
 
 
 PROFILES = {
@@ -85,6 +93,9 @@ PROFILES = {
         timing_min_rounds=5,
         timing_max_rounds=10_000,
         ik_runs_file="ik_runs.csv.gz",
+        # the textbook biped "where cheap": at the quick sizes (its recursive reference
+        # solvers, ~10 ms per solve, would otherwise add about an hour)
+        ik_smaller=(("textbook_biped", 1000, 50, 50),),
     ),
 }
 
@@ -167,6 +178,7 @@ def step_conformance(ctx: RunContext) -> list[Path]:
 def step_timing(ctx: RunContext) -> list[Path]:
     """pytest-benchmark over bench/timing in a subprocess → timing.csv (+ the raw JSON)."""
     from .results import atomic_write_text, write_summary
+    from .threads import THREADS
     from .timing.config import ENV_VAR, TimingConfig
     from .timing_results import load_timing, machine_info
 
@@ -195,6 +207,7 @@ def step_timing(ctx: RunContext) -> list[Path]:
     frame = load_timing(raw, status)
     csv = ctx.out / "timing.csv"
     meta = ctx.metadata("timing", timing_config=json.loads(config.to_env()), pytest_exit_status=completed.returncode,
+                        torch_threads=THREADS,
                         machine_info=machine_info(raw))
     write_summary(frame, csv, meta)
     raw_out = atomic_write_text(ctx.out / "timing_pytest_benchmark.json", raw.read_text(encoding="utf-8"))
@@ -211,11 +224,11 @@ def step_ik(ctx: RunContext) -> list[Path]:
     from .adapters import make_adapter
     from .ik_protocol import RUN_COLUMNS, IKProtocolSettings, group_id, run_ik_protocol, summarize_runs
     from .results import write_summary, write_table
+    from .threads import THREADS, single_thread
     from .workloads import START_POLICIES, TARGET_FAMILIES, WorkloadSpec, generate
 
     profile = ctx.profile
     settings = IKProtocolSettings(profiles=profile.ik_tolerance_profiles, time_limit=profile.ik_time_limit)
-    sizes = {"reachable": profile.ik_reachable, "unreachable": profile.ik_unreachable}
     runs_csv, summary_csv = ctx.out / profile.ik_runs_file, ctx.out / "ik_summary.csv"
     checkpoints = ctx.out / ".tmp-checkpoint"  # one CSV per finished group, each written atomically
     previous = _previous_runs(runs_csv, checkpoints, ctx) if ctx.resume else None
@@ -225,19 +238,22 @@ def step_ik(ctx: RunContext) -> list[Path]:
                     RUNS_FLOAT_FORMAT)
 
     finished, status_rows = [], []
-    for robot in ctx.robots_for(profile.ik_robots):
-        workloads = [generate(WorkloadSpec(family, robot, sizes.get(family, profile.ik_near_singular), ctx.seed))
-                     for family in TARGET_FAMILIES]
-        libraries = {name: (lambda name=name, robot=robot: make_adapter(name, robot)) for name in ctx.libraries}
-        progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
-        runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,
-                                       progress=progress, previous=previous, on_group_done=save_group)
-        progress.close()
-        finished.append(runs)
-        status_rows += status
+    robots = ctx.robots_for(profile.ik_robots)
+    with single_thread():  # torch too: every library on one core (bench/threads.py)
+        for robot in robots:
+            sizes = profile.ik_sizes(robot)
+            workloads = [generate(WorkloadSpec(family, robot, sizes.get(family, sizes["near_singular"]), ctx.seed))
+                         for family in TARGET_FAMILIES]
+            libraries = {name: (lambda name=name, robot=robot: make_adapter(name, robot)) for name in ctx.libraries}
+            progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
+            runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,
+                                           progress=progress, previous=previous, on_group_done=save_group)
+            progress.close()
+            finished.append(runs)
+            status_rows += status
     runs = pd.concat(finished, ignore_index=True) if finished else pd.DataFrame(columns=list(RUN_COLUMNS))
     meta = ctx.metadata("ik", ik_settings=settings.__dict__ | {"profiles": list(settings.profiles)},
-                        workload_sizes={**sizes, "near_singular (each family)": profile.ik_near_singular})
+                        torch_threads=THREADS, workload_sizes={robot: profile.ik_sizes(robot) for robot in robots})
     write_table(runs, runs_csv, meta, RUNS_FLOAT_FORMAT)
     write_summary(summarize_runs(runs, settings, status_rows), summary_csv, meta)
     shutil.rmtree(checkpoints, ignore_errors=True)

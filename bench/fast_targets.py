@@ -35,7 +35,6 @@ Measurement (the same for every row):
 
 from __future__ import annotations
 
-import contextlib
 import sys
 import time
 from dataclasses import dataclass
@@ -43,6 +42,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from .threads import single_thread
 
 COLUMNS = ("target", "path", "metric", "reference_value", "peer", "peer_value", "ratio",
            "comparison", "threshold", "reached", "unit", "note", "machine")
@@ -80,22 +81,6 @@ def interleaved(callables: dict, repeats: int) -> dict[str, float]:
             f()
             times[name].append(time.perf_counter() - t0)
     return {name: float(np.median(t)) for name, t in times.items()}
-
-
-@contextlib.contextmanager
-def single_thread():
-    """torch on one thread for the duration (if torch is installed); yields its previous count."""
-    try:
-        import torch
-    except ImportError:
-        yield None
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    try:
-        yield before
-    finally:
-        torch.set_num_threads(before)
 
 
 # -- rows -----------------------------------------------------------------------------------

@@ -10,6 +10,12 @@ qpbenchmark solves per profile) and judged independently:
   library's own flag is recorded beside it, never trusted.
 * a library that raises, returns NaN or a wrong shape, or takes longer than
   the time limit gives a failure row; the run goes on.
+* batches: a method the adapter lists in ik_batch_methods (a native batch
+  solver: pytorch-kinematics' PseudoInverseIK, the reference's vectorised
+  paths) gets all targets of one frame of a group in one ik_batch call, as its
+  users would call it; each target's time is the call's time over the batch
+  size (column batch_size; 1 for single calls), its time limit the per-solve
+  limit, and the call is abandoned after batch size × the limit.
 * hang protection: every solve runs in a worker thread (`SolveWorker`) and
   its time is measured there. If the call has not returned `hang_grace_s`
   after the time limit, it is abandoned ("time limit (abandoned)"), the
@@ -90,7 +96,7 @@ RUN_COLUMNS = (
     "target_index", "frame", "seed", "workload_size", "position_tol", "rotation_tol",
     "time_limit", "success", "failure_kind", "failure", "returned", "library_success",
     "flag_correct", "position_error", "rotation_error", "limit_violation", "time_s",
-    "charged_time_s", "iterations", "measure", "message", "settings_used",
+    "charged_time_s", "iterations", "measure", "batch_size", "message", "settings_used",
 )  # fmt: skip
 RUN_TEXT_COLUMNS = (
     "library", "library_version", "robot", "method", "workload", "start_policy", "profile",
@@ -144,9 +150,10 @@ class SolveHung(Exception):
 
 
 class SolveWorker:
-    """Runs adapter.ik in a daemon thread so a call that never returns can be abandoned.
+    """Runs adapter.ik (or adapter.ik_batch) in a daemon thread so that a call that
+    never returns can be abandoned.
 
-    The time of each call is measured inside the worker, around adapter.ik only.
+    The time of each call is measured inside the worker, around the adapter call only.
     """
 
     def __init__(self, adapter):
@@ -161,20 +168,25 @@ class SolveWorker:
             job = self._jobs.get()
             if job is None:
                 return
+            call, args = job
             start = time.perf_counter()
             try:
-                outcome, error = self.adapter.ik(*job), None
+                outcome, error = getattr(self.adapter, call)(*args), None
             except BaseException as exc:  # noqa: BLE001 - anything a library raises is a failure row
                 outcome, error = None, exc
             self._results.put((outcome, error, time.perf_counter() - start))
 
-    def solve(self, target, frame, q0, settings, method, wait_s: float):
-        """(outcome, exception, elapsed) of one call; SolveHung past wait_s."""
-        self._jobs.put((target, frame, q0, settings, method))
+    def call(self, call: str, args: tuple, wait_s: float):
+        """(outcome, exception, elapsed) of adapter.<call>(*args); SolveHung past wait_s."""
+        self._jobs.put((call, args))
         try:
             return self._results.get(timeout=wait_s)
         except queue.Empty:
             raise SolveHung from None
+
+    def solve(self, target, frame, q0, settings, method, wait_s: float):
+        """One adapter.ik call: (outcome, exception, elapsed); SolveHung past wait_s."""
+        return self.call("ik", (target, frame, q0, settings, method), wait_s)
 
     def close(self) -> None:
         self._jobs.put(None)
@@ -194,10 +206,19 @@ class _LibraryRunner:
         return self.hangs_in_a_row.get(method, 0) >= self.settings.abort_after_hangs
 
     def solve(self, target, frame, q0, ik_settings, method):
+        """One target: adapter.ik, abandoned after the time limit plus the grace."""
+        wait = self.settings.time_limit + self.settings.hang_grace_s
+        return self.call("ik", (target, frame, q0, ik_settings, method), method, wait)
+
+    def solve_batch(self, targets, frame, Q0, ik_settings, method):
+        """len(targets) targets in one adapter.ik_batch call, abandoned after
+        len(targets) time limits plus the grace."""
+        wait = len(targets) * self.settings.time_limit + self.settings.hang_grace_s
+        return self.call("ik_batch", (targets, frame, Q0, ik_settings, method), method, wait)
+
+    def call(self, call: str, args: tuple, method: str, wait_s: float):
         try:
-            result = self.worker.solve(
-                target, frame, q0, ik_settings, method, self.settings.time_limit + self.settings.hang_grace_s
-            )
+            result = self.worker.call(call, args, wait_s)
         except SolveHung:
             self.hangs_in_a_row[method] = self.hangs_in_a_row.get(method, 0) + 1
             self.abandoned.append(self.worker.thread)
@@ -213,24 +234,27 @@ class _LibraryRunner:
         self.worker.close()
 
 
-def _solve_row(runner: _LibraryRunner, method, robot, workload: Workload, i, q0, profile, settings) -> dict:
-    """Solve target i of workload and judge it: one row of RUN_COLUMNS (minus the group keys)."""
-    target, frame = workload.targets[i], workload.frames[i]
-    row = {"target_index": i, "frame": frame, "returned": False, "library_success": False, "iterations": -1}
-    row["measure"] = float(workload.measure[i]) if workload.measure is not None else float("nan")
-    limit = settings.time_limit
-    if runner.skipped(method):
-        row.update(failure_kind="skipped", time_s=float("nan"),
-                   failure=f"skipped: {settings.abort_after_hangs} calls in a row did not return")
-        return row
-    ik_settings = IKSettings(profile.position_tol, profile.rotation_tol, settings.max_iter, limit)
-    try:
-        outcome, error, elapsed = runner.solve(target.copy(), frame, q0.copy(), ik_settings, method)
-    except SolveHung:
-        row.update(failure_kind="time_limit", time_s=float("nan"),
-                   failure=f"time limit (abandoned: no return after {limit + settings.hang_grace_s:g} s)")
-        return row
-    row["time_s"] = elapsed
+def _new_row(workload: Workload, i: int, batch_size: int) -> dict:
+    """The columns of target i's row that do not depend on the solve."""
+    measure = float(workload.measure[i]) if workload.measure is not None else float("nan")
+    return {"target_index": i, "frame": workload.frames[i], "returned": False, "library_success": False,
+            "iterations": -1, "measure": measure, "batch_size": batch_size}
+
+
+def _skipped(row: dict, settings: IKProtocolSettings) -> dict:
+    return {**row, "failure_kind": "skipped", "time_s": float("nan"),
+            "failure": f"skipped: {settings.abort_after_hangs} calls in a row did not return"}
+
+
+def _hung(row: dict, wait_s: float) -> dict:
+    return {**row, "failure_kind": "time_limit", "time_s": float("nan"),
+            "failure": f"time limit (abandoned: no return after {wait_s:g} s)"}
+
+
+def _judged(row: dict, outcome, error, elapsed: float, robot, target, profile, settings) -> dict:
+    """row completed from one returned outcome (or the exception) and the independent check.
+    elapsed: this target's time (for a batch, the call's time over its size)."""
+    row = {**row, "time_s": elapsed}
     if error is not None:
         row.update(failure_kind="exception", failure=f"exception: {type(error).__name__}: {error}"[:300])
         return row
@@ -242,10 +266,52 @@ def _solve_row(runner: _LibraryRunner, method, robot, workload: Workload, i, q0,
     except (AttributeError, TypeError, ValueError) as exc:
         row.update(failure_kind="bad_output", failure=f"bad output: {exc}"[:300])
         return row
-    row.update(judge(robot, q, frame, target, profile, settings.joint_limit_tol))
+    row.update(judge(robot, q, row["frame"], target, profile, settings.joint_limit_tol))
+    limit = settings.time_limit
     if elapsed > limit and row.get("failure_kind", "") in ("", "accuracy", "joint_limits"):
         row.update(failure_kind="time_limit", failure=f"time limit: took {elapsed:.3g} s > {limit:g} s")
     return row
+
+
+def _ik_settings(profile: ToleranceProfile, settings: IKProtocolSettings) -> IKSettings:
+    return IKSettings(profile.position_tol, profile.rotation_tol, settings.max_iter, settings.time_limit)
+
+
+def _solve_row(runner: _LibraryRunner, method, robot, workload: Workload, i, q0, profile, settings) -> dict:
+    """Solve target i of workload alone (adapter.ik) and judge it: one row of RUN_COLUMNS
+    (minus the group keys)."""
+    row = _new_row(workload, i, 1)
+    if runner.skipped(method):
+        return _skipped(row, settings)
+    target = workload.targets[i]
+    try:
+        outcome, error, elapsed = runner.solve(target.copy(), row["frame"], q0.copy(),
+                                               _ik_settings(profile, settings), method)
+    except SolveHung:
+        return _hung(row, settings.time_limit + settings.hang_grace_s)
+    return _judged(row, outcome, error, elapsed, robot, target, profile, settings)
+
+
+def _solve_batch_rows(runner: _LibraryRunner, method, robot, workload: Workload, index, Q0, profile,
+                      settings) -> list[dict]:
+    """Solve the targets `index` of workload (one frame) in one adapter.ik_batch call and
+    judge each; every target is charged the call's time over the batch size."""
+    n = len(index)
+    rows = [_new_row(workload, int(i), n) for i in index]
+    if runner.skipped(method):
+        return [_skipped(row, settings) for row in rows]
+    targets = workload.targets[index]
+    try:
+        outcomes, error, elapsed = runner.solve_batch(targets.copy(), rows[0]["frame"], Q0[index].copy(),
+                                                      _ik_settings(profile, settings), method)
+    except SolveHung:
+        return [_hung(row, n * settings.time_limit + settings.hang_grace_s) for row in rows]
+    if error is None and (not isinstance(outcomes, (list, tuple)) or len(outcomes) != n):
+        got = len(outcomes) if isinstance(outcomes, (list, tuple)) else type(outcomes).__name__
+        error = ValueError(f"ik_batch returned {got} outcomes for {n} targets")
+    outcomes = outcomes if error is None else [None] * n
+    return [_judged(row, outcome, error, elapsed / n, robot, target, profile, settings)
+            for row, outcome, target in zip(rows, outcomes, targets)]
 
 
 def _finish_rows(rows: list[dict], keys: dict, settings: IKProtocolSettings, profile: ToleranceProfile) -> list[dict]:
@@ -348,13 +414,26 @@ def _report(progress: Progress, base: int, total: int, label: str, done: int) ->
 
 
 def _run_group(runner, method, workload, Q0, profile, settings, keys, report) -> list[dict]:
-    """Every target of one workload from its start configurations Q0, judged."""
+    """Every target of one workload from its start configurations Q0, judged.
+
+    A method in the adapter's ik_batch_methods (a native batch solver) gets the
+    targets of each frame in one ik_batch call, as its users would call it;
+    every other method one adapter.ik call per target."""
     robot = reference_robot(keys["robot"])
     group = []
-    for i in range(len(workload)):
-        group.append(_solve_row(runner, method, robot, workload, i, Q0[i], profile, settings))
-        if report:
-            report(i + 1)
+    if method in getattr(runner.worker.adapter, "ik_batch_methods", ()):
+        frames = np.asarray(workload.frames)
+        for frame in dict.fromkeys(workload.frames):  # first-seen order
+            group += _solve_batch_rows(runner, method, robot, workload, np.flatnonzero(frames == frame), Q0,
+                                       profile, settings)
+            if report:
+                report(len(group))
+        group.sort(key=lambda row: row["target_index"])
+    else:
+        for i in range(len(workload)):
+            group.append(_solve_row(runner, method, robot, workload, i, Q0[i], profile, settings))
+            if report:
+                report(i + 1)
     return _finish_rows(group, keys, settings, profile)
 
 
@@ -399,6 +478,7 @@ def _group_metrics(group: pd.DataFrame, settings: IKProtocolSettings) -> list[tu
     measured = group["time_s"].dropna()
     metrics = [
         ("n_solves", len(group), "count"),
+        ("batch_size_median", float(group["batch_size"].median()) if "batch_size" in group else 1.0, "count"),
         ("success_rate", _percent(group["success"].astype(bool)), "%"),
         ("flag_agreement", _percent(returned["flag_correct"].astype(float)), "%"),
         ("flag_false_success", _percent(claimed & ~passed), "%"),

@@ -203,6 +203,7 @@ def _ik_notes(part: pd.DataFrame) -> pd.Series:
 
 
 IK_COLUMNS = {  # metric -> (column title, formatter)
+    "batch_size_median": ("targets per call", lambda v: MISSING if not np.isfinite(v) else f"{v:.0f}"),
     "success_rate": ("success %", fmt_pct),
     "flag_agreement": ("flag right %", fmt_pct),
     "flag_false_success": ("false success %", fmt_pct),
@@ -227,10 +228,13 @@ def ik_section(summary: pd.DataFrame | None, meta: dict, out: Path) -> str:
         "Success = finite angles inside the joint limits whose reference-FK pose meets the profile's position "
         "and rotation tolerances within the time limit; the library's own flag is not used (its agreement is "
         "'flag right %'; 'false success %' = the library claimed success and the check disagreed). Times are "
-        "per solve (all solves that returned); SGM ×best = shifted geometric mean of the time "
+        "per solve (all solves that returned). 'targets per call' > 1: the library's native batch solver got all "
+        "targets of one foot in one call, as its users call it, and each target is charged the call's time over "
+        "the batch size (per-target time as cuRobo and PyRoki report it; single-call latency is in the timing "
+        "tables); SGM ×best = shifted geometric mean of the time "
         f"(shift {settings.get('sgm_shift_s', 1e-5):g} s, failures charged the time limit) over the best in "
         f"the same table. Time limit {settings.get('time_limit', MISSING)} s per solve, max_iter "
-        f"{settings.get('max_iter', MISSING)}; workload sizes {sizes or MISSING}.", ""]
+        f"{settings.get('max_iter', MISSING)}; targets per workload: {_sizes_text(sizes)}.", ""]
     not_run = summary[summary["status"] != "ok"]
     not_run = not_run[not_run["workload"] == ""]
     if not not_run.empty:
@@ -245,6 +249,16 @@ def ik_section(summary: pd.DataFrame | None, meta: dict, out: Path) -> str:
                          plots.ik_success_vs_time(summary, robot, profile),
                          f"IK success vs median time, {robot}, {profile}")
     return "\n".join(lines)
+
+
+def _sizes_text(sizes: dict) -> str:
+    """{robot: {workload: n}} (or an older flat {workload: n}) as one line."""
+    if not sizes:
+        return MISSING
+    if not all(isinstance(v, dict) for v in sizes.values()):
+        sizes = {"": sizes}
+    return "; ".join(f"{robot + ': ' if robot else ''}" + ", ".join(f"{k} {v}" for k, v in part.items())
+                     for robot, part in sizes.items()) + " (near_singular: per family)"
 
 
 def _ik_table(group: pd.DataFrame) -> pd.DataFrame:

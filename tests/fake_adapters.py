@@ -115,3 +115,47 @@ class SlowAdapter(SleeperAdapter):
 class NoIKAdapter(FakeAdapter):
     name = "fake_no_ik"
     ik_methods = ()
+
+
+class BatchOracleAdapter(FakeAdapter):
+    """The oracle behind a native batch solver: the protocol must call ik_batch, once per frame."""
+
+    name = "fake_batch"
+    ik_batch_methods = ("oracle",)
+
+    def __init__(self, spec, workload=None):
+        super().__init__(spec, workload)
+        self.batch_calls: list[tuple[str, int]] = []
+
+    def ik(self, target, frame, q0, settings, method):
+        raise AssertionError("a native batch method must not be solved one target at a time")
+
+    def ik_batch(self, targets, frame, q0, settings, method):
+        self.batch_calls.append((frame, len(targets)))
+        return [self.answer(T, frame, q, settings) for T, q in zip(targets, q0)]
+
+
+class BatchRaisingAdapter(BatchOracleAdapter):
+    name = "fake_batch_raises"
+
+    def ik_batch(self, targets, frame, q0, settings, method):
+        raise RuntimeError("batch solver exploded")
+
+
+class BatchShortAdapter(BatchOracleAdapter):
+    """Returns one outcome too few."""
+
+    name = "fake_batch_short"
+
+    def ik_batch(self, targets, frame, q0, settings, method):
+        return super().ik_batch(targets, frame, q0, settings, method)[:-1]
+
+
+class BatchSleeperAdapter(BatchOracleAdapter):
+    """Sleeps 50 time limits per target of the batch."""
+
+    name = "fake_batch_sleeps"
+
+    def ik_batch(self, targets, frame, q0, settings, method):
+        time.sleep(50 * settings.time_limit * len(targets))
+        return super().ik_batch(targets, frame, q0, settings, method)

@@ -7,8 +7,9 @@ import time
 import numpy as np
 import pandas as pd
 import pytest
-from fake_adapters import (FakeAdapter, LiarAdapter, LimitBreakerAdapter, NaNAdapter, NoIKAdapter,
-                           RaisingAdapter, SleeperAdapter, SlowAdapter)
+from fake_adapters import (BatchOracleAdapter, BatchRaisingAdapter, BatchShortAdapter, BatchSleeperAdapter,
+                           FakeAdapter, LiarAdapter, LimitBreakerAdapter, NaNAdapter, NoIKAdapter, RaisingAdapter,
+                           SleeperAdapter, SlowAdapter)
 
 from bench.adapters.base import AdapterUnavailable
 from bench.ik_protocol import (FAILURE_KINDS, RUN_COLUMNS, TOLERANCE_PROFILES, IKProtocolSettings, judge,
@@ -118,6 +119,43 @@ def test_a_solve_returning_after_the_limit_is_a_time_limit_failure(tiny_reachabl
     assert (runs["failure_kind"] == "time_limit").all()
     assert (runs["time_s"] > FAST.time_limit).all()
     assert (runs["position_error"] < 1e-12).all()  # judged anyway: the answer itself was right
+
+
+def test_a_native_batch_solver_gets_one_call_per_frame_and_per_target_times(tiny_reachable):
+    adapters = []
+
+    def make():
+        adapters.append(BatchOracleAdapter(SPEC, tiny_reachable))
+        return adapters[-1]
+
+    runs, _ = run_ik_protocol("op3", {"fake_batch": make}, [tiny_reachable], ("nominal", "random"), FAST, seed=1)
+    frames = pd.Series(tiny_reachable.frames)
+    assert len(runs) == 2 * len(tiny_reachable) and runs["success"].all()
+    assert sorted(adapters[0].batch_calls) == sorted(list(frames.value_counts().items()) * 2)
+    for policy, rows in runs.groupby("start_policy"):
+        assert rows["target_index"].tolist() == list(range(len(tiny_reachable)))  # rows in target order
+        assert (rows["batch_size"] == rows["frame"].map(frames.value_counts())).all()
+        # one frame's targets share the call's time over the batch size
+        assert rows.groupby("frame")["time_s"].nunique().eq(1).all()
+    summary = summarize_runs(runs, FAST)
+    sizes = summary[summary["metric"] == "batch_size_median"]["value"]
+    assert (sizes == frames.value_counts().median()).all()
+
+
+def test_a_failing_batch_call_gives_a_failure_row_per_target(tiny_reachable):
+    runs, _ = run([BatchRaisingAdapter, BatchShortAdapter, BatchSleeperAdapter, FakeAdapter], [tiny_reachable])
+    n = len(tiny_reachable)
+    assert len(runs) == 4 * n
+    raised, short = by_library(runs, "fake_batch_raises"), by_library(runs, "fake_batch_short")
+    assert (raised["failure_kind"] == "exception").all()
+    assert raised["failure"].str.contains("batch solver exploded").all()
+    assert (short["failure_kind"] == "exception").all()
+    assert short["failure"].str.contains("outcomes for").all()
+    kinds = by_library(runs, "fake_batch_sleeps")["failure_kind"]
+    assert set(kinds) <= {"time_limit", "skipped"} and (kinds == "time_limit").any()
+    assert by_library(runs, "fake")["success"].all()
+    # single calls are marked as batches of one
+    assert (by_library(runs, "fake")["batch_size"] == 1).all()
 
 
 def test_unavailable_and_ik_less_libraries_are_status_rows(tiny_reachable):

@@ -74,6 +74,9 @@ class Adapter(ABC):
     library: str = ""  # distribution name, e.g. "pin"
     capabilities: Capabilities = Capabilities()
     ik_methods: tuple[str, ...] = ()  # e.g. ("clik",); the reference has several
+    # methods whose ik_batch is a native batch solver (not the loop below): the IK
+    # protocol hands those all targets of a frame in one call
+    ik_batch_methods: tuple[str, ...] = ()
 
     def __init__(self, spec):
         self.spec = spec

@@ -39,8 +39,12 @@ Library conventions handled here:
     (10 is the library's default). Its loop is the library's: the time limit
     cannot be checked per step (recorded in settings_used). Its convergence test
     is on its own (float32-offset) model, so a target from a float64 model is met
-    only to ~1e-9 m. ik_batch solves all targets in one batched call when they
-    share the start q0.
+    only to ~1e-9 m. ik_batch solves all targets in one batched call
+    (ik_batch_methods), as the library is meant to be used. One start per target:
+    PseudoInverseIK.solve accepts initial configurations of shape (M, retries, dof),
+    but its constructor rejects a retry_configs of that shape (it checks
+    shape[1] == dof), so the adapter builds the solver with the first start and
+    then sets solver.initial_config to the (M, 1, dof) starts.
 """
 
 from __future__ import annotations
@@ -66,6 +70,7 @@ class PytorchKinematicsAdapter(Adapter):
     offsets_dtype = "float32"  # URDF offsets as the library stores them (see module docstring)
     capabilities = Capabilities(batched=True, gpu=False, autodiff=True, ik_joint_limits=True, mass=False)
     ik_methods = ("pseudo_inverse",)
+    ik_batch_methods = ("pseudo_inverse",)
 
     @classmethod
     def unavailable_reason(cls) -> str:
@@ -152,12 +157,10 @@ class PytorchKinematicsAdapter(Adapter):
         check_method(self, method)
         self._check_frame(frame)
         targets = as_poses(targets)
-        starts = as_starts(q0, len(targets), len(self.joint_names))
-        if not np.all(starts == starts[0]):  # PseudoInverseIK takes one start set for all problems
-            return [self._solve(T[None], frame, q, settings)[0] for T, q in zip(targets, starts)]
-        return self._solve(targets, frame, starts[0], settings)
+        return self._solve(targets, frame, as_starts(q0, len(targets), len(self.joint_names)), settings)
 
-    def _solve(self, targets: np.ndarray, frame: str, q0: np.ndarray, settings: IKSettings) -> list[IKOutcome]:
+    def _solve(self, targets: np.ndarray, frame: str, starts: np.ndarray, settings: IKSettings) -> list[IKOutcome]:
+        """PseudoInverseIK on targets (M, 4, 4) from starts (M, dof), one call."""
         route = self._route(frame)
         if not route:
             raise NotSupported(f"{self.name}: frame {frame!r} has no joints to solve for")
@@ -168,19 +171,21 @@ class PytorchKinematicsAdapter(Adapter):
             self.serial_chain(frame),
             pos_tolerance=settings.position_tol,
             rot_tolerance=settings.rotation_tol,
-            retry_configs=self._tensor(q0[index][None]),
+            retry_configs=self._tensor(starts[:1, index]),
             max_iterations=main,
             early_stopping_any_converged=True,
             num_limit_refinement_iterations=refine,
         )
+        if not np.all(starts == starts[0]):  # one start per problem (see the module docstring)
+            solver.initial_config = self._tensor(starts[:, None, index])
         solution = solver.solve(self.pk.Transform3d(matrix=self._tensor(targets), dtype=self.dtype,
                                                     device=self.device))
-        Q = np.tile(q0, (len(targets), 1))
+        Q = starts.copy()
         Q[:, index] = self._numpy(solution.solutions[:, 0, :])
         converged = solution.converged[:, 0].cpu().numpy()
         err_pos, err_rot = self._numpy(solution.err_pos[:, 0]), self._numpy(solution.err_rot[:, 0])
         used = (f"pos_tolerance {settings.position_tol:g} m, rot_tolerance {settings.rotation_tol:g} rad, "
-                f"max_iterations {main} + {refine} joint-limit refinement steps, retry_configs = q0 (1 retry), "
+                f"max_iterations {main} + {refine} joint-limit refinement steps, one start per target = q0 (1 retry), "
                 "early_stopping_any_converged, no time limit (library loop), float32 URDF offsets")
         return [
             IKOutcome(

@@ -31,6 +31,11 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
     capabilities = Capabilities(batched=True, mass=False, ik_joint_limits=False)
     ik_methods = ("analytic",)
 
+    @property
+    def ik_batch_methods(self) -> tuple[str, ...]:
+        """Every IK method here is a vectorised batch solve."""
+        return self.ik_methods
+
     @classmethod
     def unavailable_reason(cls) -> str:
         from reference_impl import Robot

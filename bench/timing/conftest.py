@@ -9,7 +9,8 @@ Timing (`timed`): one calibration call estimates the call time t; each round
 runs `iterations = ceil(min_round_s / t)` calls (many for sub-µs calls), and
 `rounds = clamp(budget_s / round time, min_rounds, max_rounds)`; then
 benchmark.pedantic (the calibration calls were the warm-up). GC is disabled by the CLI's
---benchmark-disable-gc. pytest-benchmark reports per-call statistics.
+--benchmark-disable-gc. pytest-benchmark reports per-call statistics. torch runs
+on one thread, as every other library here (bench/threads.py).
 """
 
 from __future__ import annotations
@@ -22,9 +23,11 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
+from bench.threads import use_single_thread
 from bench.timing.config import TimingConfig
 
 CONFIG = TimingConfig.from_env()
+use_single_thread()  # every library on one core, torch included (bench/threads.py)
 _OUTCOMES: list[dict] = []
 
 
