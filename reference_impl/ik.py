@@ -17,7 +17,9 @@ tol is a bound on ‖err‖ (Euclidean norm of the 6-vector, metres and radians 
 as in the lecture); ‖err‖ < tol implies position error < tol m and rotation
 error < tol rad. Joint limits are not enforced during the iteration (the
 lecture checks them afterwards); a solution outside them is reported with
-within_limits False and success False.
+within_limits False and success False. The one opt-in exception is
+solve_ik(..., method="lm", limits="interior"), a joint-limit-aware LM whose iterates
+never leave the limits (lm_interior_step; not the lecture's).
 
 Revolute angles are reported modulo 2π, in [mid − π, mid + π) around the centre
 mid of their range (see wrap_revolute): a full turn is the same pose, and the
@@ -33,6 +35,7 @@ current; joints off the route keep their values (unless q0 set them).
 from __future__ import annotations
 
 from collections.abc import Mapping
+from typing import NamedTuple
 
 import numpy as np
 
@@ -161,6 +164,93 @@ def lm_step(J: np.ndarray, err: np.ndarray, *, W_E: np.ndarray, w_bar: float) ->
     return np.linalg.solve(H, J.T @ weighted)
 
 
+class LMInterior(NamedTuple):
+    """Constants of lm_interior_step (limits="interior"); mu0 and mu_min relative to w_pos·l²."""
+
+    mu0: float = 0.25  # barrier weight at iteration 0, × w_pos·l²
+    mu_decay: float = 0.7  # β: μ_{k+1} = β μ_k
+    mu_min: float = 2.5e-5  # × w_pos·l²; a μ_k below it is used as 0 (plain LM from then on)
+    rot0: float = 0.03  # ρ_0: rotation weight factor at iteration 0
+    rot_growth: float = 1.2  # γ: ρ_{k+1} = min(1, γ ρ_k)  (ρ = 1 from iteration 20 on)
+    energy: float = 0.1  # c in the damping c·E_k + w̄
+    boundary: float = 0.95  # τ, fraction to the boundary
+
+
+LM_INTERIOR = LMInterior()
+LM_LIMITS = ("check", "interior")
+
+
+def lm_interior_constants(robot, link: str) -> tuple[float, float]:
+    """(μ_0, μ_min) of lm_interior_step for the robot: LM_INTERIOR's relative values
+    × w_pos·l² (l = typical_link_length), the scale of the position block of JᵀW_E J,
+    as for w̄ in lm_weights (OP3: μ_0 ≈ 0.0101, μ_min ≈ 1.0e-6)."""
+    scale = KAJITA_W_POS * typical_link_length(robot, link) ** 2
+    return LM_INTERIOR.mu0 * scale, LM_INTERIOR.mu_min * scale
+
+
+def lm_interior_start(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+    """The route angles q moved strictly inside their limits (the barrier needs it): clipped
+    to [l + 10⁻³(u − l), u − 10⁻³(u − l)] where both limits are finite, to
+    (l + 10⁻³, u − 10⁻³) where one is; a start already inside that band is unchanged."""
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    band = np.where(finite, 1e-3 * np.where(finite, upper - lower, 1.0), 1e-3)
+    return np.minimum(np.maximum(q, lower + band), upper - band)
+
+
+def lm_interior_weights(W_E: np.ndarray, rho: float) -> np.ndarray:
+    """W_k = S W_E S, S = diag(1, 1, 1, √ρ, √ρ, √ρ): the rotation rows and columns of W_E
+    scaled (for a diagonal W_E: the rotation weights × ρ)."""
+    r = np.sqrt(rho)
+    s = np.array([1.0, 1.0, 1.0, r, r, r])
+    return W_E * (s[:, None] * s[None, :])
+
+
+def lm_interior_step(J: np.ndarray, err: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
+                     *, W_k: np.ndarray, w_bar: float, mu: float, energy: float = LM_INTERIOR.energy,
+                     boundary: float = LM_INTERIOR.boundary) -> np.ndarray:
+    """One step of the joint-limit-aware LM (solve_ik(..., method="lm", limits="interior")).
+
+    Sugihara's LM (lm_step) on the log-barrier objective of an interior-point method
+    with a decreasing barrier weight μ_k (Fiacco & McCormick 1968, "Nonlinear
+    Programming: Sequential Unconstrained Minimization Techniques"; the
+    fraction-to-the-boundary rule τ as in IPOPT, Wächter & Biegler 2006), and the
+    rotation weights of W_E ramped up from ρ_0 = 0.03 to 1 (position first). The ramp
+    is this study's own homotopy on the weights, not taken from a paper; it only
+    shapes the path, since the loop still stops on the unweighted ‖e‖ < tol:
+
+        Φ_k(q) = ½ eᵀ W_k e + μ_k B(q),   B(q) = −Σ_i [ln(u_i − q_i) + ln(q_i − l_i)]
+        g  = Jᵀ W_k e − μ_k ∇B,            ∇B_i  = 1/(u_i − q_i) − 1/(q_i − l_i)
+        H  = Jᵀ W_k J + μ_k diag(∇²B) + (c E_k + w̄) I,   ∇²B_ii = 1/(u_i − q_i)² + 1/(q_i − l_i)²
+        E_k = eᵀ W_k e,   Δq = H⁻¹ g
+        then per joint  |Δq_i| ≤ τ·(distance from q_i to the limit it moves toward)
+
+    W_k = lm_interior_weights(W_E, ρ_k). An infinite limit contributes no barrier term
+    and no bound on the step. With μ = 0, ρ = 1, c = 1 and τ = ∞ this is lm_step.
+    The schedules (LM_INTERIOR, _iterate_interior): μ_k = β^k μ_0, used as 0 once
+    below μ_min (OP3: from iteration 26 on); ρ_k = min(1, γ^k ρ_0) (1 from iteration 20).
+
+    Measured on the benchmark's 10 000 reachable OP3 sole targets from the nominal
+    posture (one start, tol 1e-10, max_iter 100): 99.66 % success (default "check":
+    94.71 %), none converged outside the limits, median 28 iterations. The
+    remaining failures stop with ‖e‖ ≈ 0.05–0.3 and one to three joints pressed
+    against a limit: local minima of the residual on the box of the limits, whose
+    basin holds the start; more iterations do not help (max_iter 300: 99.71 %).
+    Each ingredient alone does less (clamping into the limits: 93.2 %; barrier with
+    full rotation weights: ≤ 98.2 %; rotation ramp with clamping: ≤ 98.7 %).
+    """
+    weighted = W_k @ err
+    E = err @ weighted
+    du, dl = upper - q, q - lower
+    H = J.T @ (W_k @ J) + (energy * E + w_bar) * np.eye(J.shape[1])
+    g = J.T @ weighted
+    if mu > 0.0:  # (μ = 0: no barrier terms, also for a q that has reached a limit in rounding)
+        H = H + np.diag(mu * (1.0 / (du * du) + 1.0 / (dl * dl)))
+        g = g - mu * (1.0 / du - 1.0 / dl)
+    dq = np.linalg.solve(H, g)
+    room = boundary * np.where(dq > 0.0, du, dl)
+    return np.where(np.abs(dq) > room, np.copysign(room, dq), dq)
+
+
 def dls_step(J: np.ndarray, err: np.ndarray, *, damping: float) -> np.ndarray:
     """Damped least squares (Buss): Δq = Jᵀ(JJᵀ + λ²I)⁻¹ e, λ = damping."""
     return J.T @ np.linalg.solve(J @ J.T + damping**2 * np.eye(J.shape[0]), err)
@@ -223,7 +313,7 @@ def _method_options(robot, link: str, method: str, options: dict) -> dict:
         defaults = {"step": 1.0}
     elif method == "lm":
         W_E, w_bar = lm_weights(robot, link)
-        defaults = {"W_E": W_E, "w_bar": w_bar}
+        defaults = {"W_E": W_E, "w_bar": w_bar, "limits": "check"}
     elif method == "dls":
         defaults = {"damping": dls_damping(robot, link)}
     else:
@@ -237,6 +327,8 @@ def _method_options(robot, link: str, method: str, options: dict) -> dict:
     merged = {**defaults, **options}
     if method == "lm":
         merged["W_E"] = _weight_matrix(merged["W_E"])
+        if merged["limits"] not in LM_LIMITS:
+            raise ValueError(f"limits must be one of {', '.join(map(repr, LM_LIMITS))}, got {merged['limits']!r}")
     return merged
 
 
@@ -261,8 +353,12 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
     The lecture's calcInverseKinematics (see the module docstring); method picks
     the step: "newton" (newton_step, option step=η), "lm" (lm_step, options W_E,
     w_bar; defaults from lm_weights), "dls" (dls_step, option damping=λ; default
-    dls_damping). success = converged (‖err‖ < tol) AND finite AND within the
-    joint limits; position_error and rotation_error are recomputed by forward
+    dls_damping). "lm" also takes limits="check" (the default: the lecture's loop,
+    limits checked afterwards) or limits="interior" (lm_interior_step: the start is
+    moved inside the limits by lm_interior_start; every iterate stays within them,
+    strictly inside while the barrier is on, afterwards a joint pressed against a
+    limit may come to rest on it in rounding; not the lecture's).
+    success = converged (‖err‖ < tol) AND finite AND within the joint limits; position_error and rotation_error are recomputed by forward
     kinematics from the returned q; wrap_angles=False skips the modulo-2π report
     (the joint-limit check then sees the raw angles). A singular or non-finite step ends the solve
     as a failure with a message (no exception). ValueError for an unknown link or
@@ -274,6 +370,7 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
     if not route:
         raise ValueError(f"link '{link}' has no movable joint between it and the root")
     options = _method_options(robot, link, method, method_options)
+    limits = options.pop("limits", "check")
     step = METHODS[method]
     if not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
         raise ValueError(f"max_iter must be a non-negative integer, got {max_iter!r}")
@@ -281,15 +378,24 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
         raise ValueError(f"tol must be positive, got {tol!r}")
     robot.set_joint_angles(start_vector(robot, link, q0))
     columns = [robot.joint_index(j) for j in route]
-    iterations, converged, message = _iterate(robot, link, target, step, options,
-                                              columns, int(max_iter), tol)
+    if limits == "interior":
+        q = robot.joint_angles()
+        q[columns] = lm_interior_start(q[columns], *(limit[columns] for limit in robot.joint_limits))
+        robot.set_joint_angles(q)
+        step_at = _interior_steps(robot, link, options, columns, int(max_iter))
+    else:
+        def step_at(J, err, q, iteration):
+            return step(J, err, **options)
+        step_at.__name__ = step.__name__
+    iterations, converged, message = _iterate(robot, link, target, step_at, columns, int(max_iter), tol)
     if wrap_angles:
         robot.forward_kinematics(wrap_revolute(robot, robot.joint_angles()))
     return _result(robot, link, target, route, method, iterations, converged, message)
 
 
-def _iterate(robot, link, target, step, options, columns, max_iter, tol):
-    """The Newton-type loop; returns (iterations, converged, failure message or "")."""
+def _iterate(robot, link, target, step_at, columns, max_iter, tol):
+    """The Newton-type loop; step_at(J, err, q on the route, iteration) -> Δq.
+    Returns (iterations, converged, failure message or "")."""
     q = robot.joint_angles()
     robot.forward_kinematics()
     for iteration in range(max_iter + 1):
@@ -300,9 +406,9 @@ def _iterate(robot, link, target, step, options, columns, max_iter, tol):
             break
         try:
             with np.errstate(all="ignore"):
-                dq = step(robot.jacobian(link), err, **options)
+                dq = step_at(robot.jacobian(link), err, q[columns], iteration)
         except np.linalg.LinAlgError:
-            return iteration, False, f"singular matrix in the {step.__name__} at iteration {iteration}"
+            return iteration, False, f"singular matrix in the {step_at.__name__} at iteration {iteration}"
         q_next = q.copy()
         q_next[columns] += dq
         if not np.isfinite(q_next).all():
@@ -311,6 +417,33 @@ def _iterate(robot, link, target, step, options, columns, max_iter, tol):
         robot.forward_kinematics(q)
     norm = np.linalg.norm(err)
     return max_iter, False, f"not converged: ‖err‖ = {norm:.3g} ≥ tol after {max_iter} iterations"
+
+
+def lm_interior_schedule(robot, link: str, max_iter: int) -> list[tuple[float, float]]:
+    """(ρ_k, μ_k) of limits="interior" for k < max_iter: ρ_{k+1} = min(1, γ ρ_k) from
+    ρ_0, μ_{k+1} = β μ_k from μ_0 (lm_interior_constants), a μ_k below μ_min given as 0
+    (LM_INTERIOR). The fast paths run the same recurrences in the same order."""
+    mu, mu_min = lm_interior_constants(robot, link)
+    rho = LM_INTERIOR.rot0
+    schedule = []
+    for _ in range(max_iter):
+        schedule.append((rho, mu if mu >= mu_min else 0.0))
+        rho, mu = min(1.0, LM_INTERIOR.rot_growth * rho), LM_INTERIOR.mu_decay * mu
+    return schedule
+
+
+def _interior_steps(robot, link, options, columns, max_iter):
+    """step_at for limits="interior": lm_interior_step with (ρ_k, μ_k) of lm_interior_schedule."""
+    lower, upper = (limit[columns] for limit in robot.joint_limits)
+    schedule = lm_interior_schedule(robot, link, max_iter)
+
+    def lm_interior(J, err, q, iteration):
+        rho, mu = schedule[iteration]
+        return lm_interior_step(J, err, q, lower, upper, W_k=lm_interior_weights(options["W_E"], rho),
+                                w_bar=options["w_bar"], mu=mu)
+
+    lm_interior.__name__ = "lm_interior_step"
+    return lm_interior
 
 
 def wrap_revolute(robot, q: np.ndarray) -> np.ndarray:

@@ -467,6 +467,61 @@ def _cholesky_solve(H, g, k):
         g[row] = v / H[row, row]
 
 
+@njit(**INLINE)
+def _pose_error(T, target, Tt, e, E):
+    """e = [p_T − p; R log(Rᵀ R_T)] (ik.calc_vw_err) of link `target` of T[0] against Tt; ‖e‖.
+    E: 3×3 scratch for Rᵀ R_T."""
+    for r in range(3):
+        for c in range(3):
+            E[r, c] = T[0, target, 0, r] * Tt[0, c] + T[0, target, 1, r] * Tt[1, c] + T[0, target, 2, r] * Tt[2, c]
+    w0, w1, w2 = _rotation_log(E[0, 0], E[0, 1], E[0, 2], E[1, 0], E[1, 1], E[1, 2], E[2, 0], E[2, 1], E[2, 2])
+    norm = 0.0
+    for r in range(3):
+        e[r] = Tt[r, 3] - T[0, target, r, 3]
+        e[3 + r] = T[0, target, r, 0] * w0 + T[0, target, r, 1] * w1 + T[0, target, r, 2] * w2
+    for r in range(6):
+        norm += e[r] * e[r]
+    return math.sqrt(norm)
+
+
+@njit(**INLINE)
+def _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b, C0, C1, C2,
+                   slide):
+    """Forward kinematics of the iterate q = SC[2, 0] (sin and cos of the route refreshed), then
+    e and ‖e‖ of link `target` against Tt (_pose_error)."""
+    for j in route:
+        SC[0, 0, column[j]], SC[1, 0, column[j]] = sincos(SC[2, 0, column[j]])
+    chain_poses(0, SC, 0, T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
+    return _pose_error(T, target, Tt, e, E)
+
+
+@njit(**INLINE)
+def _normal_equations(J, e, W, We, WJ, H, g, route, column):
+    """H = Jᵀ W J and g = Jᵀ W e over the route columns of J[0]; returns E = eᵀ W e.
+    We (6) and WJ (6, k): scratch."""
+    k = route.shape[0]
+    energy = 0.0
+    for r in range(6):
+        We[r] = 0.0
+        for c in range(6):
+            We[r] += W[r, c] * e[c]
+        energy += e[r] * We[r]
+        for m in range(k):
+            WJ[r, m] = 0.0
+            for c in range(6):
+                WJ[r, m] += W[r, c] * J[0, c, column[route[m]]]
+    for m in range(k):
+        g[m] = 0.0
+        for r in range(6):
+            g[m] += J[0, r, column[route[m]]] * We[r]
+        for l in range(k):
+            h = 0.0
+            for r in range(6):
+                h += J[0, r, column[route[m]]] * WJ[r, l]
+            H[m, l] = h
+    return energy
+
+
 @njit(**JIT)
 def _lm_batch(targets, Q, converged, iterations, error_norm, W, w_bar, tol, max_iter, chain, route, target,
               parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
@@ -482,21 +537,8 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W, w_bar, tol, max_
         Tt = targets[t]
         q[0, :] = Q[t]
         for iteration in range(max_iter + 1):
-            for j in route:
-                SC[0, 0, column[j]], SC[1, 0, column[j]] = sincos(q[0, column[j]])
-            chain_poses(0, SC, 0, T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
-            # e = [p_T − p; R log(Rᵀ R_T)]  (ik.calc_vw_err)
-            for r in range(3):
-                for c in range(3):
-                    E[r, c] = T[0, target, 0, r] * Tt[0, c] + T[0, target, 1, r] * Tt[1, c] + T[0, target, 2, r] * Tt[2, c]
-            w0, w1, w2 = _rotation_log(E[0, 0], E[0, 1], E[0, 2], E[1, 0], E[1, 1], E[1, 2], E[2, 0], E[2, 1], E[2, 2])
-            norm = 0.0
-            for r in range(3):
-                e[r] = Tt[r, 3] - T[0, target, r, 3]
-                e[3 + r] = T[0, target, r, 0] * w0 + T[0, target, r, 1] * w1 + T[0, target, r, 2] * w2
-            for r in range(6):
-                norm += e[r] * e[r]
-            norm = math.sqrt(norm)
+            norm = _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b,
+                                  C0, C1, C2, slide)
             error_norm[t], iterations[t] = norm, iteration
             if norm < tol:
                 converged[t] = True
@@ -505,25 +547,8 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W, w_bar, tol, max_
                 break
             # Δq = (Jᵀ W J + (E + w̄) I)⁻¹ Jᵀ W e  (ik.lm_step)
             jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
-            energy = 0.0
-            for r in range(6):
-                We[r] = 0.0
-                for c in range(6):
-                    We[r] += W[r, c] * e[c]
-                energy += e[r] * We[r]
-                for m in range(k):
-                    WJ[r, m] = 0.0
-                    for c in range(6):
-                        WJ[r, m] += W[r, c] * J[0, c, column[route[m]]]
+            energy = _normal_equations(J, e, W, We, WJ, H, g, route, column)
             for m in range(k):
-                g[m] = 0.0
-                for r in range(6):
-                    g[m] += J[0, r, column[route[m]]] * We[r]
-                for l in range(k):
-                    h = 0.0
-                    for r in range(6):
-                        h += J[0, r, column[route[m]]] * WJ[r, l]
-                    H[m, l] = h
                 H[m, m] += energy + w_bar
             _cholesky_solve(H, g, k)
             finite = True
@@ -539,9 +564,68 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W, w_bar, tol, max_
         Q[t] = q[0]
 
 
+@njit(**JIT)
+def _lm_interior_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, max_iter, mu0, mu_min,
+                       rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain, route, target,
+                       parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
+    """_lm_batch with ik.lm_interior_step (limits="interior", see lm_batch.py): the
+    barrier terms while μ_k ≥ μ_min, the rotation weights × ρ_k, damping c·E_k + w̄,
+    each joint at most τ of the way to its limit. Q holds starts already moved inside."""
+    dof, L, k = Q.shape[1], parent.shape[0], route.shape[0]
+    SC = np.zeros((3, 1, dof))  # sin q, cos q, q of the current iterate
+    q = SC[2]
+    T, J = np.empty((1, L, 3, 4)), np.zeros((1, 6, dof))
+    e, We, WJ, W, sw = np.empty(6), np.empty(6), np.empty((6, k)), np.empty((6, 6)), np.ones(6)
+    H, g, E, du, dl = np.empty((k, k)), np.empty(k), np.empty((3, 3)), np.empty(k), np.empty(k)
+    for t in range(Q.shape[0]):
+        Tt = targets[t]
+        q[0, :] = Q[t]
+        rho, mu = rot0, mu0
+        for iteration in range(max_iter + 1):
+            norm = _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b,
+                                  C0, C1, C2, slide)
+            error_norm[t], iterations[t] = norm, iteration
+            if norm < tol:
+                converged[t] = True
+                break
+            if iteration == max_iter:
+                break
+            jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
+            sr = math.sqrt(rho)  # W_k = S W_E S (ik.lm_interior_weights)
+            for r in range(3, 6):
+                sw[r] = sr
+            for r in range(6):
+                for c in range(6):
+                    W[r, c] = W_E[r, c] * (sw[r] * sw[c])
+            energy = _normal_equations(J, e, W, We, WJ, H, g, route, column)
+            for m in range(k):
+                H[m, m] += energy_scale * energy + w_bar
+                du[m] = upper[m] - q[0, column[route[m]]]
+                dl[m] = q[0, column[route[m]]] - lower[m]
+                if mu >= mu_min:
+                    H[m, m] += mu * (1.0 / (du[m] * du[m]) + 1.0 / (dl[m] * dl[m]))
+                    g[m] -= mu * (1.0 / du[m] - 1.0 / dl[m])
+            _cholesky_solve(H, g, k)
+            finite = True
+            for m in range(k):
+                room = tau * (du[m] if g[m] > 0.0 else dl[m])
+                d = math.copysign(room, g[m]) if abs(g[m]) > room else g[m]
+                v = q[0, column[route[m]]] + d
+                if not math.isfinite(v):
+                    finite = False
+                g[m] = v
+            if not finite:
+                break
+            for m in range(k):
+                q[0, column[route[m]]] = g[m]
+            rho, mu = min(1.0, rot_growth * rho), mu_decay * mu
+        Q[t] = q[0]
+
+
 def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, tol: float = 1e-10,
-                   max_iter: int = 100) -> lm_batch.LMBatchResult:
-    """lm_batch.lm_batch, compiled: one target at a time, the same iterates and results."""
+                   max_iter: int = 100, limits: str = "check") -> lm_batch.LMBatchResult:
+    """lm_batch.lm_batch, compiled: one target at a time, the same iterates and results
+    (limits="check" or "interior", as lm_batch.lm_batch)."""
     T = np.ascontiguousarray(analytic_batch.as_targets(targets))
     n = len(T)
     Q = lm_batch.start_batch(layout, q0, n)
@@ -549,6 +633,14 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
     W, w = lm_batch.weights(plan, W_E, w_bar)
     converged, iterations = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.int64)
     error_norm = np.full(n, np.nan)
+    if lm_batch.check_limits_option(limits) == "interior":
+        c = lm_batch.ik.LM_INTERIOR
+        mu0, mu_min = lm_batch.interior_constants(layout, link)
+        _lm_interior_batch(T, lm_batch.interior_start(layout, plan, Q), converged, iterations, error_norm, W, w,
+                           float(tol), int(max_iter), mu0, mu_min, c.rot0, c.rot_growth, c.mu_decay, c.energy,
+                           c.boundary, plan.lower, plan.upper, plan.chain, plan.route, plan.target,
+                           *model(layout), layout.axis)
+        return lm_batch.finish(layout, plan, Q, converged, iterations, error_norm)
     _lm_batch(T, Q, converged, iterations, error_norm, W, w, float(tol), int(max_iter),
               plan.chain, plan.route, plan.target, *model(layout), layout.axis)
     return lm_batch.finish(layout, plan, Q, converged, iterations, error_norm)

@@ -14,11 +14,17 @@ the joint limits, as in ik._result.
 
 with_restarts is a variant the reference does not have: the targets that failed
 start again from random configurations inside the limits (TRAC-IK style).
+
+limits="interior" is the reference's opt-in joint-limit-aware LM (ik.lm_interior_step:
+log barrier with a decreasing weight μ_k, rotation weights ramped by ρ_k, damping
+c·E_k + w̄, each joint at most τ of the way to its limit per step; the start moved
+inside by ik.lm_interior_start), batched the same way. Every target starts at
+iteration 0 together, so μ_k and ρ_k are shared scalars of the iteration.
 """
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import lru_cache, partial
 from typing import NamedTuple
 
 import numpy as np
@@ -155,16 +161,81 @@ def _route_jacobian(layout: Layout, p, R, target: int, route: np.ndarray) -> np.
     return J
 
 
+def check_limits_option(limits: str) -> str:
+    if limits not in ik.LM_LIMITS:
+        raise ValueError(f"limits must be one of {', '.join(map(repr, ik.LM_LIMITS))}, got {limits!r}")
+    return limits
+
+
+@lru_cache(maxsize=64)
+def interior_constants(layout: Layout, link: str) -> tuple[float, float]:
+    """(μ_0, μ_min) of limits="interior", ik.lm_interior_constants."""
+    return ik.lm_interior_constants(layout.robot, link)
+
+
+def interior_start(layout: Layout, plan: LMPlan, Q: np.ndarray) -> np.ndarray:
+    """Q with the route columns moved strictly inside the limits (ik.lm_interior_start), in place."""
+    Q[:, plan.columns] = ik.lm_interior_start(Q[:, plan.columns], plan.lower, plan.upper)
+    return Q
+
+
 def lm_batch(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, tol: float = 1e-10,
-             max_iter: int = 100) -> LMBatchResult:
-    """LM from q0 ((dof,) or (N, dof)) to each target pose (N, 4, 4) of link, batched."""
+             max_iter: int = 100, limits: str = "check") -> LMBatchResult:
+    """LM from q0 ((dof,) or (N, dof)) to each target pose (N, 4, 4) of link, batched.
+
+    limits="check" (default): ik.solve_ik's "lm"; limits="interior": its joint-limit-aware
+    variant (ik.lm_interior_step), see the module docstring."""
     T = as_targets(targets)
-    n = len(T)
-    Q = start_batch(layout, q0, n)
     plan = lm_plan(layout, link)
     W, w_bar = weights(plan, W_E, w_bar)
+    Q = start_batch(layout, q0, len(T))
+    if check_limits_option(limits) == "interior":
+        Q = interior_start(layout, plan, Q)
+        step = _interior_step(plan, W, w_bar, ik.lm_interior_schedule(layout.robot, link, max_iter))
+    else:
+        step = partial(_lm_step, W, w_bar)
+    return _iterate(layout, plan, T, Q, tol, max_iter, step)
+
+
+def _lm_step(W, w_bar, iteration, J, e, q):
+    """ik.lm_step for (6, k, n) Jacobians and (6, n) errors: Δq (n, k)."""
+    WJ = np.einsum("ab,bkn->akn", W, J)
+    We = np.einsum("ab,bn->an", W, e)  # einsum, not BLAS: no threads
+    E = (e * We).sum(axis=0)
+    H = np.einsum("akn,aln->nkl", J, WJ) + (E + w_bar)[:, None, None] * np.eye(J.shape[1])
+    g = np.einsum("akn,an->nk", J, We)
+    return np.linalg.solve(H, g[..., None])[..., 0]
+
+
+def _interior_step(plan: LMPlan, W_E, w_bar, schedule):
+    """ik.lm_interior_step batched, with (ρ_k, μ_k) = schedule[iteration]."""
+    c, tau, lower, upper = ik.LM_INTERIOR.energy, ik.LM_INTERIOR.boundary, plan.lower, plan.upper
+
+    def step(iteration, J, e, q):
+        rho, mu = schedule[iteration]
+        W = ik.lm_interior_weights(W_E, rho)
+        WJ = np.einsum("ab,bkn->akn", W, J)
+        We = np.einsum("ab,bn->an", W, e)
+        E = (e * We).sum(axis=0)
+        H = np.einsum("akn,aln->nkl", J, WJ) + (c * E + w_bar)[:, None, None] * np.eye(J.shape[1])
+        g = np.einsum("akn,an->nk", J, We)
+        du, dl = upper - q, q - lower
+        if mu > 0.0:  # the barrier terms
+            H = H + (mu * (1.0 / (du * du) + 1.0 / (dl * dl)))[:, :, None] * np.eye(J.shape[1])
+            g = g - mu * (1.0 / du - 1.0 / dl)
+        dq = np.linalg.solve(H, g[..., None])[..., 0]
+        room = tau * np.where(dq > 0.0, du, dl)
+        return np.where(np.abs(dq) > room, np.copysign(room, dq), dq)
+
+    return step
+
+
+def _iterate(layout: Layout, plan: LMPlan, T, Q, tol: float, max_iter: int, step) -> LMBatchResult:
+    """ik._iterate for all targets at once: step(iteration, J (6, k, n), e (6, n), q (n, k))
+    -> Δq (n, k) for the active targets; a converged or failed target leaves the set."""
+    n = len(T)
     target, chain, route, columns = plan.target, plan.chain, plan.route, plan.columns
-    converged, failed = np.zeros(n, dtype=bool), np.zeros(n, dtype=bool)
+    converged = np.zeros(n, dtype=bool)
     iterations, error_norm = np.zeros(n, dtype=np.int64), np.full(n, np.nan)
     active = np.arange(n)
     for iteration in range(max_iter + 1):
@@ -181,20 +252,13 @@ def lm_batch(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, to
         active, e, p, R = active[keep], e[:, keep], p[..., keep], R[..., keep]
         if not len(active):
             break
-        J = _route_jacobian(layout, p, R, target, route)  # (6, k, n)
-        WJ = np.einsum("ab,bkn->akn", W, J)
-        We = np.einsum("ab,bn->an", W, e)  # einsum, not BLAS: no threads
-        E = (e * We).sum(axis=0)
-        H = np.einsum("akn,aln->nkl", J, WJ) + (E + w_bar)[:, None, None] * np.eye(len(route))
-        g = np.einsum("akn,an->nk", J, We)
+        q = Q[active][:, columns]
         with np.errstate(all="ignore"):
-            dq = np.linalg.solve(H, g[..., None])[..., 0]
-        step = Q[active][:, columns] + dq
-        bad = ~np.isfinite(step).all(axis=1)
-        failed[active[bad]] = True
+            next_q = q + step(iteration, _route_jacobian(layout, p, R, target, route), e, q)
+        bad = ~np.isfinite(next_q).all(axis=1)
         iterations[active[bad]] = iteration
-        active, step = active[~bad], step[~bad]
-        Q[np.ix_(active, columns)] = step
+        active, next_q = active[~bad], next_q[~bad]
+        Q[np.ix_(active, columns)] = next_q
         if not len(active):
             break
     return finish(layout, plan, Q, converged, iterations, error_norm)

@@ -1,0 +1,168 @@
+"""The joint-limit-aware LM, solve_ik(..., method="lm", limits="interior") and its fast paths.
+
+The batched numpy (lm_batch.lm_batch) and numba (kernels_numba.lm_batch_solve) variants
+against the reference on random batches (≤ 1e-12 on q, the same success, convergence
+and iterations); every result within the limits (successes strictly inside), also
+from starts outside them; a success-rate check from the nominal posture that the variant passes and the
+lecture's default does not; the default path unchanged by the new option.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from bench.workloads import WorkloadSpec, generate, start_configurations
+from reference_impl import fast, ik, load_robot, solve_ik
+from reference_impl.fast import compile_layout, lm_batch
+from robots import get_robot_spec
+
+OP3 = get_robot_spec("op3")
+ROBOT = load_robot(OP3.urdf)
+LAYOUT = compile_layout(ROBOT)
+FEET = tuple(OP3.feet.values())
+TOL = 1e-12
+
+
+@pytest.fixture(scope="module")
+def nb():
+    pytest.importorskip("numba")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        yield fast.numba_kernels()
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    return start_configurations("op3", "nominal", 1, 0)[0]
+
+
+@pytest.fixture(scope="module")
+def sample():
+    """40 reachable targets per foot, and 40 starts: random, a few outside the limits."""
+    wl = generate(WorkloadSpec("reachable", "op3", 80, 11))
+    frames = np.array(wl.frames)
+    rng = np.random.default_rng(5)
+    lower, upper = LAYOUT.lower, LAYOUT.upper
+    starts = rng.uniform(lower - 0.2 * (upper - lower), upper + 0.2 * (upper - lower), (40, LAYOUT.dof))
+    return {foot: wl.targets[frames == foot][:40] for foot in FEET}, starts
+
+
+def _reference(foot, targets, starts):
+    return [solve_ik(ROBOT, foot, t, method="lm", q0=q, limits="interior") for t, q in zip(targets, starts)]
+
+
+def _route_q(results, foot):
+    return np.array([[r.q[j] for j in ROBOT.route_joints(foot)] for r in results])
+
+
+@pytest.fixture(scope="module")
+def reference(sample, nominal):
+    targets, starts = sample
+    return {(foot, start): _reference(foot, targets[foot], starts if start == "random" else [nominal] * 40)
+            for foot in FEET for start in ("random", "nominal")}
+
+
+@pytest.mark.parametrize("path", ["numpy", "numba"])
+@pytest.mark.parametrize("start", ["nominal", "random"])
+@pytest.mark.parametrize("foot", FEET)
+def test_batched_interior_lm_equals_the_reference(path, start, foot, sample, nominal, reference, request):
+    solve = request.getfixturevalue("nb").lm_batch_solve if path == "numba" else lm_batch.lm_batch
+    targets, starts = sample
+    ref = reference[(foot, start)]
+    out = solve(LAYOUT, foot, targets[foot], starts if start == "random" else nominal, limits="interior")
+    np.testing.assert_array_equal(out.success, [r.success for r in ref])
+    np.testing.assert_array_equal(out.converged, [r.converged for r in ref])
+    np.testing.assert_array_equal(out.within_limits, [r.within_limits for r in ref])
+    np.testing.assert_array_equal(out.iterations, [r.iterations for r in ref])
+    np.testing.assert_allclose(out.q[:, LAYOUT.route_columns(foot)], _route_q(ref, foot), rtol=0, atol=TOL)
+    assert out.success.mean() > (0.95 if start == "nominal" else 0.75)
+
+
+def test_interior_results_stay_strictly_inside_the_limits(sample, reference):
+    targets, starts = sample
+    assert ((starts < LAYOUT.lower) | (starts > LAYOUT.upper)).any()  # some starts are outside
+    for foot in FEET:
+        columns = LAYOUT.route_columns(foot)
+        lower, upper = LAYOUT.lower[columns], LAYOUT.upper[columns]
+        for start in ("random", "nominal"):
+            ref = reference[(foot, start)]
+            q, success = _route_q(ref, foot), np.array([r.success for r in ref])
+            assert ((q >= lower) & (q <= upper)).all()  # a failure may rest on a limit (in rounding)
+            assert ((q[success] > lower) & (q[success] < upper)).all()
+            assert all(r.within_limits for r in ref)
+        # the iterates cut short by max_iter (barrier still on): strictly inside
+        out = lm_batch.lm_batch(LAYOUT, foot, targets[foot], starts, limits="interior", max_iter=3)
+        assert ((out.q[:, columns] > lower) & (out.q[:, columns] < upper)).all()
+
+
+def test_interior_beats_the_default_from_the_nominal_posture(nominal):
+    """300 reachable targets (both feet), one start: the nominal posture. Measured on this
+    sample: default 283/300, interior 300/300 (on the benchmark's 10 000: 94.71 % vs
+    99.66 %)."""
+    wl = generate(WorkloadSpec("reachable", "op3", 300, 3))
+    frames = np.array(wl.frames)
+    rate = {}
+    for limits in ik.LM_LIMITS:
+        success = [lm_batch.lm_batch(LAYOUT, foot, wl.targets[frames == foot], nominal, limits=limits).success
+                   for foot in FEET]
+        rate[limits] = np.concatenate(success).mean()
+    assert rate["interior"] >= 0.99
+    assert rate["check"] <= 0.97
+    # the reference agrees on the first targets of the sample
+    for i in range(20):
+        r = solve_ik(ROBOT, wl.frames[i], wl.targets[i], method="lm", q0=nominal, limits="interior")
+        assert r.success and r.within_limits and r.position_error < 1e-10
+
+
+def test_the_default_is_unchanged_by_the_option(sample, nominal, nb):
+    targets, _ = sample
+    foot = FEET[0]
+    for t in targets[foot][:10]:
+        a = solve_ik(ROBOT, foot, t, method="lm", q0=nominal)
+        b = solve_ik(ROBOT, foot, t, method="lm", q0=nominal, limits="check")
+        assert a.q == b.q and a.iterations == b.iterations and a.success == b.success
+    for solve in (lm_batch.lm_batch, nb.lm_batch_solve):
+        a, b = solve(LAYOUT, foot, targets[foot], nominal), solve(LAYOUT, foot, targets[foot], nominal, limits="check")
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x, y)
+
+
+def test_bad_limits_option(nb):
+    T = np.eye(4)
+    with pytest.raises(ValueError, match="limits must be one of 'check', 'interior'"):
+        solve_ik(ROBOT, "l_leg_end", T, method="lm", limits="clamp")
+    with pytest.raises(ValueError, match="unknown option.*limits"):
+        solve_ik(ROBOT, "l_leg_end", T, method="dls", limits="interior")
+    for solve in (lm_batch.lm_batch, nb.lm_batch_solve):
+        with pytest.raises(ValueError, match="limits must be one of"):
+            solve(LAYOUT, "l_leg_end", T[None], np.zeros(LAYOUT.dof), limits="clamp")
+
+
+def test_interior_step_reduces_to_sugihara_lm():
+    """μ = 0, ρ = 1, c = 1, τ = ∞: lm_interior_step is lm_step."""
+    rng = np.random.default_rng(2)
+    J, err, q = rng.normal(size=(6, 6)), rng.normal(size=6) * 0.1, rng.uniform(-0.5, 0.5, 6)
+    W_E, w_bar = ik.lm_weights(ROBOT, "l_leg_end")
+    step = ik.lm_interior_step(J, err, q, -np.ones(6), np.ones(6), W_k=ik.lm_interior_weights(W_E, 1.0),
+                               w_bar=w_bar, mu=0.0, energy=1.0, boundary=np.inf)
+    np.testing.assert_allclose(step, ik.lm_step(J, err, W_E=W_E, w_bar=w_bar), rtol=1e-12, atol=1e-15)
+    # a barrier pushes away from the nearer limit; τ bounds every joint's move
+    step = ik.lm_interior_step(np.zeros((6, 6)), np.zeros(6), np.full(6, 0.9), -np.ones(6), np.ones(6),
+                               W_k=W_E, w_bar=w_bar, mu=1.0)
+    assert (step < 0).all() and (np.abs(step) <= 0.95 * 1.9).all()
+    # the weights: rotation block × ρ, mixed blocks × √ρ
+    W = ik.lm_interior_weights(np.ones((6, 6)), 0.25)
+    np.testing.assert_allclose(W[:3, :3], 1.0)
+    np.testing.assert_allclose(W[3:, 3:], 0.25)
+    np.testing.assert_allclose(W[:3, 3:], 0.5)
+
+
+def test_interior_start_moves_only_starts_outside_the_band():
+    lower, upper = np.array([-1.0, -np.inf, 0.0]), np.array([1.0, np.inf, np.inf])
+    q = ik.lm_interior_start(np.array([0.3, 5.0, -2.0]), lower, upper)
+    np.testing.assert_array_equal(q, [0.3, 5.0, 1e-3])
+    q = ik.lm_interior_start(np.array([2.0, -7.0, 0.5]), lower, upper)
+    np.testing.assert_array_equal(q, [1.0 - 2e-3, -7.0, 0.5])
