@@ -174,6 +174,9 @@ def first_call_times(s: Setup) -> dict:
     t0 = time.perf_counter()
     s.nb.lm_batch_solve(s.layout, FRAME, foot_targets, s.q0)
     times["lm_batch"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    s.nb.lm_batch_solve(s.layout, FRAME, foot_targets, s.q0, limits="interior")
+    times["lm_interior_batch"] = time.perf_counter() - t0
     return times
 
 
@@ -459,46 +462,67 @@ def lm_rows(rows: Rows, s: Setup) -> None:
                 rows.missing("lm", path, metric, "placo" if "time" in metric else "", "<=" if "time" in metric else ">=",
                              1.0 if "time" in metric else 99.9, "s" if "time" in metric else "%", s.numba_reason)
             continue
-        solve = paths[path]
+        for limits in ("check", "interior"):
+            _lm_variant_rows(rows, s, path, paths[path], limits, settings, feet, placo_median, placo_note,
+                             placo_reason)
 
-        def batch(solve=solve):
-            return [solve(s.layout, foot, T[idx], s.q0, tol=tol, max_iter=settings.max_iter) for foot, _, idx in feet]
 
-        t = interleaved({"lm": batch}, s.budget.lm_repeats)["lm"]
-        results = batch()
-        success = np.concatenate([r.success for r in results])
-        iterations = np.concatenate([r.iterations for r in results])
-        rows.target("lm", path, "success rate from the nominal posture (one start)", 100 * success.mean(), "", None,
-                    ">=", 99.9, "%", "ik.py's LM (same W_E, w̄, ‖e‖ < 1e-10, 100 iterations); success = converged AND "
-                    "within the joint limits; " + _failures(results))
-        if np.isfinite(placo_median):
-            rows.target("lm", path, "time per target, batched over 10 000 targets", t / N, "placo", placo_median,
-                        "<=", 1.0, "s", f"median iterations {np.median(iterations):g}; peer: {placo_note}")
-        else:
-            rows.missing("lm", path, "time per target, batched over 10 000 targets", "placo", "<=", 1.0, "s", placo_reason)
-        # single-target latency
-        sample = np.linspace(0, N - 1, s.budget.latency_targets if path == "numba" else s.budget.latency_targets // 5)
-        latency = []
-        for i in sample.astype(int):
-            frame = s.reachable.frames[i]
-            t0 = time.perf_counter()
-            solve(s.layout, frame, T[i:i + 1], s.q0, tol=tol, max_iter=settings.max_iter)
-            latency.append(time.perf_counter() - t0)
-        rows.info("lm", path, "single-target latency (median)", float(np.median(latency)), "s",
-                  f"{len(sample)} targets solved one call each", peer="placo", peer_value=placo_median)
-        # restarts
+LM_VARIANTS = {  # limits option -> (label in the metric, what it is)
+    "check": ("", "ik.py's LM (same W_E, w̄, ‖e‖ < 1e-10, 100 iterations), limits checked afterwards as in "
+                  "the lecture"),
+    "interior": (", limits=\"interior\"", "ik.py's joint-limit-aware LM (log barrier + rotation-weight ramp, "
+                                          "ik.lm_interior_step; not the lecture's), ‖e‖ < 1e-10, 100 iterations"),
+}
+
+
+def _lm_variant_rows(rows: Rows, s: Setup, path, solve, limits, settings, feet, placo_median, placo_note,
+                     placo_reason) -> None:
+    """Success, batched time, latency and the restart variant of one LM variant on one path."""
+    label, what = LM_VARIANTS[limits]
+    tol, T = min(settings.position_tol, settings.rotation_tol), s.reachable.targets
+    options = dict(tol=tol, max_iter=settings.max_iter, limits=limits)
+
+    def batch():
+        return [solve(s.layout, foot, T[idx], s.q0, **options) for foot, _, idx in feet]
+
+    t = interleaved({"lm": batch}, s.budget.lm_repeats)["lm"]
+    results = batch()
+    success = np.concatenate([r.success for r in results])
+    iterations = np.concatenate([r.iterations for r in results])
+    rows.target("lm", path, f"success rate from the nominal posture (one start){label}", 100 * success.mean(), "",
+                None, ">=", 99.9, "%", f"{what}; success = converged AND within the joint limits; "
+                + _failures(results))
+    metric = f"time per target, batched over 10 000 targets{label}"
+    if np.isfinite(placo_median):
+        rows.target("lm", path, metric, t / N, "placo", placo_median, "<=", 1.0, "s",
+                    f"median iterations {np.median(iterations):g}; peer: {placo_note}")
+    else:
+        rows.missing("lm", path, metric, "placo", "<=", 1.0, "s", placo_reason)
+    # single-target latency
+    sample = np.linspace(0, N - 1, s.budget.latency_targets if path == "numba" else s.budget.latency_targets // 5)
+    latency = []
+    for i in sample.astype(int):
+        frame = s.reachable.frames[i]
         t0 = time.perf_counter()
-        restarted = [s.fast.lm_batch.with_restarts(solve, s.layout, foot, T[idx], s.q0, RESTARTS, seed=s.seed,
-                                                   tol=tol, max_iter=settings.max_iter) for foot, _, idx in feet]
-        t_restart = time.perf_counter() - t0
-        success_r = np.concatenate([r.success for r, _ in restarted])
-        starts = np.concatenate([n for _, n in restarted])
-        rows.target("lm", path, f"success rate, nominal start + ≤ {RESTARTS} random restarts", 100 * success_r.mean(),
-                    "", None, ">=", 99.9, "%", f"a variant the reference LM does not have: failed targets restart from "
-                    f"seeded random configurations inside the limits; mean starts {starts.mean():.3f}, max {starts.max()}")
-        if np.isfinite(placo_median):
-            rows.target("lm", path, f"time per target, nominal start + ≤ {RESTARTS} random restarts", t_restart / N,
-                        "placo", placo_median, "<=", 1.0, "s", "one run")
+        solve(s.layout, frame, T[i:i + 1], s.q0, **options)
+        latency.append(time.perf_counter() - t0)
+    rows.info("lm", path, f"single-target latency (median){label}", float(np.median(latency)), "s",
+              f"{len(sample)} targets solved one call each", peer="placo", peer_value=placo_median)
+    # restarts
+    t0 = time.perf_counter()
+    restarted = [s.fast.lm_batch.with_restarts(solve, s.layout, foot, T[idx], s.q0, RESTARTS, seed=s.seed, **options)
+                 for foot, _, idx in feet]
+    t_restart = time.perf_counter() - t0
+    success_r = np.concatenate([r.success for r, _ in restarted])
+    starts = np.concatenate([n for _, n in restarted])
+    rows.target("lm", path, f"success rate, nominal start + ≤ {RESTARTS} random restarts{label}",
+                100 * success_r.mean(), "", None, ">=", 99.9, "%",
+                f"a variant of the target (restarts are not one start): failed targets restart from seeded random "
+                f"configurations inside the limits; mean starts {starts.mean():.3f}, max {starts.max()}; "
+                + _failures([r for r, _ in restarted]))
+    if np.isfinite(placo_median):
+        rows.target("lm", path, f"time per target, nominal start + ≤ {RESTARTS} random restarts{label}",
+                    t_restart / N, "placo", placo_median, "<=", 1.0, "s", "one run")
 
 
 def _failures(results) -> str:

@@ -30,6 +30,12 @@ KNOWN_ISSUES = (
                            "float64 models by ~1e-9 m, so the strict profile (1e-9 m) is out of its reach."),
     ("pytorch_kinematics", "IK default tolerances (1e-3 m, 1e-2 rad) are loose: the adapter passes the "
                            "profile's tolerances; it prints 'Unknown tag' warnings for some URDF tags."),
+    ("pytorch_kinematics", "PseudoInverseIK.solve accepts one start per problem (initial configurations "
+                           "(M, retries, dof)), but the constructor rejects retry_configs of that shape (it "
+                           "checks shape[1] == dof): the adapter sets solver.initial_config after building it. "
+                           "In a batch the loop runs until every problem stops, so an unconverged target can "
+                           "end elsewhere than when solved alone (same flags on 100 random-start targets, q "
+                           "within 9e-3 rad)."),
     ("pinocchio", "No IK solver: the adapter runs the CLIK loop of its documentation, which ignores joint "
                   "limits. getFrameId of an unknown name returns nframes silently (the adapter checks)."),
     ("pinocchio", "With a fixed base the root link's inertia sits on the universe joint, which "
@@ -100,7 +106,7 @@ def header(metas: dict[str, dict]) -> str:
              "CSVs in this folder (do not edit by hand; rerun `python -m bench run`).", ""]
     if not metas:
         return "\n".join(lines + ["No results yet: run `python -m bench run`.", ""])
-    keys = ("utc_date", "profile", "seed", "git_commit", "cpu", "cpu_count", "platform", "python")
+    keys = ("utc_date", "profile", "seed", "git_commit", "cpu", "cpu_count", "platform", "python", "torch_threads")
     table = pd.DataFrame({name: {k: meta.get(k, MISSING) for k in keys} for name, meta in metas.items()})
     lines += ["## Machine and versions", "", markdown(table.rename_axis("file")), ""]
     versions: dict[str, str] = {}

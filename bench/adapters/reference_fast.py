@@ -19,6 +19,10 @@ IK methods:
     arrays of targets; tol = min(position_tol, rotation_tol); joint limits are not
     enforced (capabilities.ik_joint_limits False: success needs q inside them);
     the time limit cannot be checked inside a batched solve (recorded).
+  * "lm_interior": the same LM with limits="interior" (ik.lm_interior_step: a log
+    barrier keeps every iterate inside the joint limits; not the lecture's). The
+    recursive "reference" adapter leaves it out: its loop is tested equal to these
+    (tests/test_lm_limits.py) and would cost ~14 ms per solve in the IK protocol.
   * "analytic": the closed-form leg IK of reference_impl.analytic for the foot
     frames of robots that have one (spec.feet), batched.
 ik_batch solves all targets of one frame in one call (targets share the frame).
@@ -41,7 +45,7 @@ class ReferenceFastNumpyAdapter(Adapter):
     name = "reference_fast_numpy"
     library = "humanoid-leg-kinematics-bench"
     capabilities = Capabilities(batched=True, mass=False, ik_joint_limits=False)
-    ik_methods = ("lm", "analytic")
+    ik_methods = ("lm", "lm_interior", "analytic")
 
     @property
     def ik_batch_methods(self) -> tuple[str, ...]:
@@ -62,7 +66,7 @@ class ReferenceFastNumpyAdapter(Adapter):
         self.joint_names = list(self.layout.joint_names)
         self._legs: dict[str, object] = {}
         if not self._has_closed_form():
-            self.ik_methods = ("lm",)
+            self.ik_methods = ("lm", "lm_interior")
 
     # -- backend hooks (the numba adapter overrides these) ---------------------------------
     def _fk_batch(self, Q):
@@ -71,8 +75,9 @@ class ReferenceFastNumpyAdapter(Adapter):
     def _jacobian_batch(self, Q, frame):
         return self.fast.fk_numpy.jacobian_batch(self.layout, Q, frame)
 
-    def _lm(self, frame, targets, starts, tol, max_iter):
-        return self.fast.lm_batch.lm_batch(self.layout, frame, targets, starts, tol=tol, max_iter=max_iter)
+    def _lm(self, frame, targets, starts, tol, max_iter, limits):
+        return self.fast.lm_batch.lm_batch(self.layout, frame, targets, starts, tol=tol, max_iter=max_iter,
+                                           limits=limits)
 
     def _leg_ik(self, constants, targets):
         return self.fast.analytic_batch.leg_ik_batch(constants, targets)
@@ -137,9 +142,12 @@ class ReferenceFastNumpyAdapter(Adapter):
                               settings_used=used)
                     for q, ok, b in zip(Q, out.success, out.branch)]
         tol = min(settings.position_tol, settings.rotation_tol)
-        out = self._lm(frame, targets, starts, tol, settings.max_iter)
+        limits = "interior" if method == "lm_interior" else "check"
+        out = self._lm(frame, targets, starts, tol, settings.max_iter, limits)
         used = (f"tol {tol:g} on ‖e‖ (min of position/rotation), max_iter {settings.max_iter}, "
-                "ik.lm_weights W_E and w̄, no time limit inside the batch, joint limits not enforced")
+                "ik.lm_weights W_E and w̄, no time limit inside the batch, "
+                + ("joint limits: interior (log barrier, iterates stay inside)" if limits == "interior"
+                   else "joint limits not enforced"))
         return [IKOutcome(q=q, library_success=bool(ok), iterations=int(it),
                           message=f"‖e‖ = {err:.3g} after {int(it)} iterations", settings_used=used)
                 for q, ok, it, err in zip(out.q, out.success, out.iterations, out.error_norm)]
@@ -198,8 +206,9 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
     def _jacobian_batch(self, Q, frame):
         return self.kernels.jacobian_batch(self.layout, Q, frame)
 
-    def _lm(self, frame, targets, starts, tol, max_iter):
-        return self.kernels.lm_batch_solve(self.layout, frame, targets, starts, tol=tol, max_iter=max_iter)
+    def _lm(self, frame, targets, starts, tol, max_iter, limits):
+        return self.kernels.lm_batch_solve(self.layout, frame, targets, starts, tol=tol, max_iter=max_iter,
+                                           limits=limits)
 
     def _leg_ik(self, constants, targets):
         return self.kernels.leg_ik_batch(constants, targets)
