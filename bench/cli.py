@@ -256,6 +256,8 @@ def step_ik(ctx: RunContext) -> list[Path]:
                         torch_threads=THREADS, workload_sizes={robot: profile.ik_sizes(robot) for robot in robots})
     write_table(runs, runs_csv, meta, RUNS_FLOAT_FORMAT)
     write_summary(summarize_runs(runs, settings, status_rows), summary_csv, meta)
+    for other in {p.ik_runs_file for p in PROFILES.values()} - {runs_csv.name}:
+        (ctx.out / other).unlink(missing_ok=True)  # the other profile's per-solve table: an older run
     shutil.rmtree(checkpoints, ignore_errors=True)
     return [runs_csv, summary_csv]
 

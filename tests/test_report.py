@@ -112,6 +112,7 @@ def test_step_failures_do_not_stop_the_run(tmp_path, capsys):
 def test_ik_step_end_to_end(tmp_path):
     """step_ik with a tiny profile: a real library, and one that cannot be built (a status row)."""
     tiny = replace(PROFILES["quick"], ik_reachable=4, ik_near_singular=2, ik_unreachable=2)
+    (tmp_path / PROFILES["full"].ik_runs_file).write_text("an older full run")  # replaced, not left beside
     with open(os.devnull, "w") as quiet:
         ctx = RunContext(out=tmp_path, profile=tiny, robots=("op3",), libraries=("pinocchio", "no_such_lib"), seed=3,
                          robots_given=True, progress_stream=quiet)
