@@ -140,7 +140,8 @@ def cpu_model() -> str:
 
 
 def git_commit(repo: Path | None = None) -> str:
-    """HEAD commit of the project (with "+dirty" for local changes), or why there is none."""
+    """HEAD commit of the project (with "+dirty" for local changes outside results/), or why
+    there is none."""
     repo = repo or Path(__file__).resolve().parents[1]
     try:
         head = subprocess.run(
@@ -149,7 +150,8 @@ def git_commit(repo: Path | None = None) -> str:
         if head.returncode != 0:
             return "unknown (no commit)"
         dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
+            # results/ is the benchmark's own output: writing it does not make the code dirty
+            ["git", "status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results"],
             cwd=repo,
             capture_output=True,
             text=True,

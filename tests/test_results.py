@@ -151,3 +151,25 @@ def test_gzip_table_round_trip(tmp_path):
     assert metadata_path(path).name == "runs.meta.json" and read_metadata(path) == {"step": "ik"}
     back = read_table(path, text_columns=["name"])
     assert back["x"].tolist() == [0.1, 1e-300] and back["name"].tolist() == ["a", ""]
+
+
+def test_git_commit_is_dirty_for_code_changes_not_for_results(tmp_path):
+    import subprocess
+
+    from bench.results import git_commit
+
+    def git(*args):
+        subprocess.run(["git", *args], cwd=tmp_path, check=True, capture_output=True)
+
+    git("init", "-q")
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "timing.csv").write_text("a\n")
+    (tmp_path / "code.py").write_text("x = 1\n")
+    git("add", ".")
+    git("-c", "user.name=t", "-c", "user.email=t@t", "commit", "-q", "-m", "init")
+    clean = git_commit(tmp_path)
+    assert len(clean) == 40 and not clean.endswith("+dirty")
+    (tmp_path / "results" / "timing.csv").write_text("b\n")  # the benchmark rewrote its output
+    assert git_commit(tmp_path) == clean
+    (tmp_path / "code.py").write_text("x = 2\n")
+    assert git_commit(tmp_path) == clean + "+dirty"
