@@ -127,6 +127,13 @@ def test_ik_step_end_to_end(tmp_path):
                                                           "ik_summary.meta.json"]
 
 
+def test_profile_ik_sizes():
+    full, quick = PROFILES["full"], PROFILES["quick"]
+    assert full.ik_sizes("op3") == {"reachable": 10_000, "near_singular": 1000, "unreachable": 1000}
+    assert full.ik_sizes("textbook_biped") == quick.ik_sizes("op3") == {"reachable": 1000, "near_singular": 50,
+                                                                         "unreachable": 50}
+
+
 def test_ik_step_resume_reuses_solves(tmp_path):
     """--resume: groups found in the last ik_runs.csv (or checkpoints) are not solved again."""
     tiny = replace(PROFILES["quick"], ik_reachable=2, ik_near_singular=1, ik_unreachable=1)
