@@ -172,11 +172,8 @@ def first_call_times(s: Setup) -> dict:
     s.nb.leg_ik_batch(constants, foot_targets)
     times["leg_ik_batch"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    s.nb.lm_batch_solve(s.layout, FRAME, foot_targets, s.q0)
+    s.nb.lm_batch_solve(s.layout, FRAME, foot_targets, s.q0)  # one kernel for both limits options
     times["lm_batch"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    s.nb.lm_batch_solve(s.layout, FRAME, foot_targets, s.q0, limits="interior")
-    times["lm_interior_batch"] = time.perf_counter() - t0
     return times
 
 

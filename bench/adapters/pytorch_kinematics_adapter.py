@@ -176,8 +176,7 @@ class PytorchKinematicsAdapter(Adapter):
             early_stopping_any_converged=True,
             num_limit_refinement_iterations=refine,
         )
-        if not np.all(starts == starts[0]):  # one start per problem (see the module docstring)
-            solver.initial_config = self._tensor(starts[:, None, index])
+        solver.initial_config = self._tensor(starts[:, None, index])  # one start per problem (module docstring)
         solution = solver.solve(self.pk.Transform3d(matrix=self._tensor(targets), dtype=self.dtype,
                                                     device=self.device))
         Q = starts.copy()

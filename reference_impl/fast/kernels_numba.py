@@ -523,59 +523,19 @@ def _normal_equations(J, e, W, We, WJ, H, g, route, column):
 
 
 @njit(**JIT)
-def _lm_batch(targets, Q, converged, iterations, error_norm, W, w_bar, tol, max_iter, chain, route, target,
+def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, max_iter, interior, mu0, mu_min,
+              rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain, route, target,
               parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
-    """ik.solve_ik's loop with ik.lm_step for each target in turn (see lm_batch.py);
-    Q holds the starts and receives the last iterates."""
+    """ik.solve_ik's loop for each target in turn (see lm_batch.py); Q holds the starts and
+    receives the last iterates. interior False: ik.lm_step (the later arguments unused);
+    True: ik.lm_interior_step (limits="interior"): the rotation weights × ρ_k, damping
+    c·E_k + w̄, the barrier terms while μ_k ≥ μ_min, each joint at most τ of the way to its
+    limit; Q then holds starts already moved inside."""
     dof, L, k = Q.shape[1], parent.shape[0], route.shape[0]
     SC = np.zeros((3, 1, dof))  # sin q, cos q, q of the current iterate
     q = SC[2]
     T, J = np.empty((1, L, 3, 4)), np.zeros((1, 6, dof))
-    e, We, WJ = np.empty(6), np.empty(6), np.empty((6, k))
-    H, g, E = np.empty((k, k)), np.empty(k), np.empty((3, 3))
-    for t in range(Q.shape[0]):
-        Tt = targets[t]
-        q[0, :] = Q[t]
-        for iteration in range(max_iter + 1):
-            norm = _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b,
-                                  C0, C1, C2, slide)
-            error_norm[t], iterations[t] = norm, iteration
-            if norm < tol:
-                converged[t] = True
-                break
-            if iteration == max_iter:
-                break
-            # Δq = (Jᵀ W J + (E + w̄) I)⁻¹ Jᵀ W e  (ik.lm_step)
-            jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
-            energy = _normal_equations(J, e, W, We, WJ, H, g, route, column)
-            for m in range(k):
-                H[m, m] += energy + w_bar
-            _cholesky_solve(H, g, k)
-            finite = True
-            for m in range(k):
-                v = q[0, column[route[m]]] + g[m]
-                if not math.isfinite(v):
-                    finite = False
-                g[m] = v
-            if not finite:
-                break
-            for m in range(k):
-                q[0, column[route[m]]] = g[m]
-        Q[t] = q[0]
-
-
-@njit(**JIT)
-def _lm_interior_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, max_iter, mu0, mu_min,
-                       rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain, route, target,
-                       parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
-    """_lm_batch with ik.lm_interior_step (limits="interior", see lm_batch.py): the
-    barrier terms while μ_k ≥ μ_min, the rotation weights × ρ_k, damping c·E_k + w̄,
-    each joint at most τ of the way to its limit. Q holds starts already moved inside."""
-    dof, L, k = Q.shape[1], parent.shape[0], route.shape[0]
-    SC = np.zeros((3, 1, dof))  # sin q, cos q, q of the current iterate
-    q = SC[2]
-    T, J = np.empty((1, L, 3, 4)), np.zeros((1, 6, dof))
-    e, We, WJ, W, sw = np.empty(6), np.empty(6), np.empty((6, k)), np.empty((6, 6)), np.ones(6)
+    e, We, WJ, W, sw = np.empty(6), np.empty(6), np.empty((6, k)), W_E.copy(), np.ones(6)
     H, g, E, du, dl = np.empty((k, k)), np.empty(k), np.empty((3, 3)), np.empty(k), np.empty(k)
     for t in range(Q.shape[0]):
         Tt = targets[t]
@@ -590,15 +550,20 @@ def _lm_interior_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar
                 break
             if iteration == max_iter:
                 break
+            # Δq = (Jᵀ W J + (E + w̄) I)⁻¹ Jᵀ W e  (ik.lm_step), or its interior form
             jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
-            sr = math.sqrt(rho)  # W_k = S W_E S (ik.lm_interior_weights)
-            for r in range(3, 6):
-                sw[r] = sr
-            for r in range(6):
-                for c in range(6):
-                    W[r, c] = W_E[r, c] * (sw[r] * sw[c])
+            if interior:
+                sr = math.sqrt(rho)  # W_k = S W_E S (ik.lm_interior_weights)
+                for r in range(3, 6):
+                    sw[r] = sr
+                for r in range(6):
+                    for c in range(6):
+                        W[r, c] = W_E[r, c] * (sw[r] * sw[c])
             energy = _normal_equations(J, e, W, We, WJ, H, g, route, column)
             for m in range(k):
+                if not interior:
+                    H[m, m] += energy + w_bar
+                    continue
                 H[m, m] += energy_scale * energy + w_bar
                 du[m] = upper[m] - q[0, column[route[m]]]
                 dl[m] = q[0, column[route[m]]] - lower[m]
@@ -608,8 +573,10 @@ def _lm_interior_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar
             _cholesky_solve(H, g, k)
             finite = True
             for m in range(k):
-                room = tau * (du[m] if g[m] > 0.0 else dl[m])
-                d = math.copysign(room, g[m]) if abs(g[m]) > room else g[m]
+                d = g[m]
+                if interior:
+                    room = tau * (du[m] if d > 0.0 else dl[m])
+                    d = math.copysign(room, d) if abs(d) > room else d
                 v = q[0, column[route[m]]] + d
                 if not math.isfinite(v):
                     finite = False
@@ -633,16 +600,14 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
     W, w = lm_batch.weights(plan, W_E, w_bar)
     converged, iterations = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.int64)
     error_norm = np.full(n, np.nan)
-    if lm_batch.check_limits_option(limits) == "interior":
-        c = lm_batch.ik.LM_INTERIOR
-        mu0, mu_min = lm_batch.interior_constants(layout, link)
-        _lm_interior_batch(T, lm_batch.interior_start(layout, plan, Q), converged, iterations, error_norm, W, w,
-                           float(tol), int(max_iter), mu0, mu_min, c.rot0, c.rot_growth, c.mu_decay, c.energy,
-                           c.boundary, plan.lower, plan.upper, plan.chain, plan.route, plan.target,
-                           *model(layout), layout.axis)
-        return lm_batch.finish(layout, plan, Q, converged, iterations, error_norm)
-    _lm_batch(T, Q, converged, iterations, error_norm, W, w, float(tol), int(max_iter),
-              plan.chain, plan.route, plan.target, *model(layout), layout.axis)
+    c = lm_batch.ik.LM_INTERIOR
+    interior = lm_batch.check_limits_option(limits) == "interior"
+    mu0, mu_min = lm_batch.interior_constants(layout, link) if interior else (0.0, 0.0)
+    if interior:
+        Q = lm_batch.interior_start(layout, plan, Q)
+    _lm_batch(T, Q, converged, iterations, error_norm, W, w, float(tol), int(max_iter), interior, mu0, mu_min,
+              c.rot0, c.rot_growth, c.mu_decay, c.energy, c.boundary, plan.lower, plan.upper, plan.chain,
+              plan.route, plan.target, *model(layout), layout.axis)
     return lm_batch.finish(layout, plan, Q, converged, iterations, error_norm)
 
 

@@ -197,13 +197,17 @@ def lm_batch(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, to
     return _iterate(layout, plan, T, Q, tol, max_iter, step)
 
 
-def _lm_step(W, w_bar, iteration, J, e, q):
-    """ik.lm_step for (6, k, n) Jacobians and (6, n) errors: Δq (n, k)."""
+def _normal_equations(W, J, e):
+    """(Jᵀ W J (n, k, k), Jᵀ W e (n, k), E = eᵀ W e (n,)) for (6, k, n) Jacobians and (6, n) errors."""
     WJ = np.einsum("ab,bkn->akn", W, J)
     We = np.einsum("ab,bn->an", W, e)  # einsum, not BLAS: no threads
-    E = (e * We).sum(axis=0)
-    H = np.einsum("akn,aln->nkl", J, WJ) + (E + w_bar)[:, None, None] * np.eye(J.shape[1])
-    g = np.einsum("akn,an->nk", J, We)
+    return np.einsum("akn,aln->nkl", J, WJ), np.einsum("akn,an->nk", J, We), (e * We).sum(axis=0)
+
+
+def _lm_step(W, w_bar, iteration, J, e, q):
+    """ik.lm_step for (6, k, n) Jacobians and (6, n) errors: Δq (n, k)."""
+    JWJ, g, E = _normal_equations(W, J, e)
+    H = JWJ + (E + w_bar)[:, None, None] * np.eye(J.shape[1])
     return np.linalg.solve(H, g[..., None])[..., 0]
 
 
@@ -213,12 +217,8 @@ def _interior_step(plan: LMPlan, W_E, w_bar, schedule):
 
     def step(iteration, J, e, q):
         rho, mu = schedule[iteration]
-        W = ik.lm_interior_weights(W_E, rho)
-        WJ = np.einsum("ab,bkn->akn", W, J)
-        We = np.einsum("ab,bn->an", W, e)
-        E = (e * We).sum(axis=0)
-        H = np.einsum("akn,aln->nkl", J, WJ) + (c * E + w_bar)[:, None, None] * np.eye(J.shape[1])
-        g = np.einsum("akn,an->nk", J, We)
+        JWJ, g, E = _normal_equations(ik.lm_interior_weights(W_E, rho), J, e)
+        H = JWJ + (c * E + w_bar)[:, None, None] * np.eye(J.shape[1])
         du, dl = upper - q, q - lower
         if mu > 0.0:  # the barrier terms
             H = H + (mu * (1.0 / (du * du) + 1.0 / (dl * dl)))[:, :, None] * np.eye(J.shape[1])
