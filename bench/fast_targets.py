@@ -15,8 +15,13 @@ Measurement (the same for every row):
     targets (workload reachable, alternating feet), at the suite's seed; quick only
     shortens repeat counts and PlaCo's sample, never N.
   * Each timed callable runs once to warm up, then `repeats` rounds in which the
-    fast path and its peer alternate (so drifts in machine load hit both); the
-    median round is reported. Compile times are measured before, on their own rows.
+    fast path and its peer alternate (so drifts in machine load hit both), nothing
+    else running between their rounds (`paired`); the median round is reported.
+    Compile times are measured before, on their own rows.
+  * The batched FK is memory-bound, so its time depends on what ran before it: one
+    more row measures it alternating with every FK of the table (numpy,
+    pytorch-kinematics, Pinocchio), whose memory traffic evicts its 14 MB output
+    between rounds.
   * One thread everywhere: no numba parallelism, torch.set_num_threads(1) during the
     run (its previous value is in the metadata), and the numpy fast paths call no
     multithreaded BLAS (einsum and LAPACK on 6×6 only).
@@ -81,6 +86,12 @@ def interleaved(callables: dict, repeats: int) -> dict[str, float]:
             f()
             times[name].append(time.perf_counter() - t0)
     return {name: float(np.median(t)) for name, t in times.items()}
+
+
+def paired(fast: dict, peers: dict, repeats: int) -> dict[tuple[str, str], tuple[float, float]]:
+    """{(fast path, peer): (its median seconds, the peer's)}, each pair measured by
+    `interleaved` on its own: the two alternate and nothing else runs between them."""
+    return {(f, p): tuple(interleaved({f: fast[f], p: peers[p]}, repeats).values()) for f in fast for p in peers}
 
 
 # -- rows -----------------------------------------------------------------------------------
@@ -280,8 +291,7 @@ def batched_rows(rows: Rows, s: Setup) -> None:
                 pk.chain.forward_kinematics(th)
 
         peers_fk["pytorch_kinematics_cpu"] = pk_fk
-    t_fk = interleaved({**fk, **peers_fk}, s.budget.repeats)
-    t_jac = interleaved({**jac, **peers_jac}, s.budget.repeats)
+    t_fk, t_jac = paired(fk, peers_fk, s.budget.repeats), paired(jac, peers_jac, s.budget.repeats)
     notes = {
         "numba": "compiled kernel, one thread, outputs into preallocated arrays",
         "numpy": "structure-of-arrays numpy, outputs into preallocated arrays",
@@ -294,23 +304,32 @@ def batched_rows(rows: Rows, s: Setup) -> None:
              "; fk_batch(..., links=soles): the same computation, 2 of 15 poses written out"),
             ("numpy", "numpy", "time per configuration, FK of every link, every pose returned, N = 10 000", "")):
         for peer, threshold, reason in (("pinocchio", 1 / 3, pin_reason), ("pytorch_kinematics_cpu", 1 / 20, pk_reason)):
-            if key not in t_fk:
+            if key not in fk:
                 rows.missing("fk_batch", path, metric, peer, "<=", threshold, "s", s.numba_reason)
-            elif peer not in t_fk:
+            elif peer not in peers_fk:
                 rows.missing("fk_batch", path, metric, peer, "<=", threshold, "s", reason)
             else:
-                rows.target("fk_batch", path, metric, t_fk[key] / N, peer, t_fk[peer] / N, "<=", threshold, "s",
-                            f"{notes[path]}{extra}; peer: {notes[peer]}")
+                mine, theirs = t_fk[(key, peer)]
+                rows.target("fk_batch", path, metric, mine / N, peer, theirs / N, "<=", threshold, "s",
+                            f"{notes[path]}{extra}; peer: {notes[peer]}; the two alternating")
+    if "numba" in fk and "pinocchio" in peers_fk:
+        together = interleaved({**fk, **peers_fk}, s.budget.repeats)
+        rows.info("fk_batch", "numba", "time per configuration, FK of every link, every pose returned, N = 10 000, "
+                  "rounds alternating with every FK of this table", together["numba"] / N, "s",
+                  f"{notes['numba']}; between its rounds run {', '.join(k for k in together if k != 'numba')}, "
+                  "whose memory traffic evicts its 14 MB output (memory-bound: writing it costs about as much "
+                  f"as the arithmetic); peer: {notes['pinocchio']}", "pinocchio", together["pinocchio"] / N)
     for path in ("numba", "numpy"):
         metric = f"time per configuration, Jacobian of {FRAME}, N = 10 000"
-        if path not in t_jac:
+        if path not in jac:
             rows.missing("jacobian_batch", path, metric, "pinocchio", "<=", 1 / 3, "s", s.numba_reason)
-        elif "pinocchio" not in t_jac:
+        elif "pinocchio" not in peers_jac:
             rows.missing("jacobian_batch", path, metric, "pinocchio", "<=", 1 / 3, "s", pin_reason)
         else:
-            rows.target("jacobian_batch", path, metric, t_jac[path] / N, "pinocchio", t_jac["pinocchio"] / N,
+            mine, theirs = t_jac[(path, "pinocchio")]
+            rows.target("jacobian_batch", path, metric, mine / N, "pinocchio", theirs / N,
                         "<=", 1 / 3, "s", f"{notes[path]}, 6 × 12 with zero columns off the route; "
-                        "peer: Python loop of pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED)")
+                        "peer: Python loop of pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED); the two alternating")
     # the lecture code itself, for scale (the plain vectorised batch.py and the recursion)
     t0 = time.perf_counter()
     s.robot.forward_kinematics_batch(Q)
@@ -345,12 +364,10 @@ def single_call_rows(rows: Rows, s: Setup) -> None:
         return run
 
     ffk, cfj = pinocchio.framesForwardKinematics, pinocchio.computeFrameJacobian
-    t = interleaved({
-        "fk_into": loop(one.fk_into, Q), "fk": loop(one.fk, Q),
-        "pin_fk": loop(lambda q: ffk(model, data, q), Qp),
-        "jacobian_into": loop(one.jacobian_into, Q), "jacobian": loop(one.jacobian, Q),
-        "pin_jac": loop(lambda q: cfj(model, data, q, fid, lwa), Qp),
-    }, s.budget.repeats)
+    t = {**paired({"fk_into": loop(one.fk_into, Q), "fk": loop(one.fk, Q)},
+                  {"pin_fk": loop(lambda q: ffk(model, data, q), Qp)}, s.budget.repeats),
+         **paired({"jacobian_into": loop(one.jacobian_into, Q), "jacobian": loop(one.jacobian, Q)},
+                  {"pin_jac": loop(lambda q: cfj(model, data, q, fid, lwa), Qp)}, s.budget.repeats)}
     # the loop and lambda overhead is the same on both sides: report per call as measured
     n = len(Q)
     for op, calls, peer in (("fk", ("fk_into", "fk"), "pin_fk"), ("jacobian", ("jacobian_into", "jacobian"), "pin_jac")):
@@ -359,8 +376,10 @@ def single_call_rows(rows: Rows, s: Setup) -> None:
                     if call.endswith("_into") else f"SingleCall.{call}(q): a Python method returning the buffer")
             peer_note = ("pin.framesForwardKinematics(model, data, q)" if op == "fk"
                          else "pin.computeFrameJacobian(model, data, q, id, LOCAL_WORLD_ALIGNED), returns a new 6 × 12 array")
-            rows.target(f"single_{op}", "numba", metrics[op] + f" [{call}]", t[call] / n, "pinocchio", t[peer] / n,
-                        "<=", 1.0, "s", f"{form}; peer: {peer_note}; both in a Python for-loop over {n} rows")
+            mine, theirs = t[(call, peer)]
+            rows.target(f"single_{op}", "numba", metrics[op] + f" [{call}]", mine / n, "pinocchio", theirs / n,
+                        "<=", 1.0, "s", f"{form}; peer: {peer_note}; both in a Python for-loop over {n} rows, "
+                        "the two alternating")
     q = Q[:1]
     t0 = time.perf_counter()
     for _ in range(200):
@@ -467,7 +486,7 @@ def lm_rows(rows: Rows, s: Setup) -> None:
 LM_VARIANTS = {  # limits option -> (label in the metric, what it is)
     "check": ("", "ik.py's LM (same W_E, w̄, ‖e‖ < 1e-10, 100 iterations), limits checked afterwards as in "
                   "the lecture"),
-    "interior": (", limits=\"interior\"", "ik.py's joint-limit-aware LM (log barrier + rotation-weight ramp, "
+    "interior": (", limits=\"interior\"", "ik.py's joint-limit-aware LM (log barrier + rotation-weight ramp + bias fade, "
                                           "ik.lm_interior_step; not the lecture's), ‖e‖ < 1e-10, 100 iterations"),
 }
 

@@ -172,20 +172,32 @@ class LMInterior(NamedTuple):
     mu_min: float = 2.5e-5  # × w_pos·l²; a μ_k below it is used as 0 (plain LM from then on)
     rot0: float = 0.03  # ρ_0: rotation weight factor at iteration 0
     rot_growth: float = 1.2  # γ: ρ_{k+1} = min(1, γ ρ_k)  (ρ = 1 from iteration 20 on)
-    energy: float = 0.1  # c in the damping c·E_k + w̄
+    energy: float = 0.1  # c in the damping c·E_k + w̄_k
     boundary: float = 0.95  # τ, fraction to the boundary
+    bias_fade: float = 0.01  # ε, × √w_pos·l: w̄_k = w̄·min(1, √E_k / ε) (w̄ fades near the target)
 
 
 LM_INTERIOR = LMInterior()
 LM_LIMITS = ("check", "interior")
 
 
-def lm_interior_constants(robot, link: str) -> tuple[float, float]:
-    """(μ_0, μ_min) of lm_interior_step for the robot: LM_INTERIOR's relative values
+class InteriorConstants(NamedTuple):
+    """LM_INTERIOR's relative constants made absolute for one robot and link."""
+
+    mu0: float  # μ_0
+    mu_min: float  # μ_min
+    bias_fade: float  # ε of the bias fade w̄_k = w̄·min(1, √E_k / ε)
+
+
+def lm_interior_constants(robot, link: str) -> InteriorConstants:
+    """(μ_0, μ_min, ε) of lm_interior_step for the robot: LM_INTERIOR's relative values
     × w_pos·l² (l = typical_link_length), the scale of the position block of JᵀW_E J,
-    as for w̄ in lm_weights (OP3: μ_0 ≈ 0.0101, μ_min ≈ 1.0e-6)."""
-    scale = KAJITA_W_POS * typical_link_length(robot, link) ** 2
-    return LM_INTERIOR.mu0 * scale, LM_INTERIOR.mu_min * scale
+    as for w̄ in lm_weights, and ε × √w_pos·l, the weighted error of one link length
+    (OP3: μ_0 ≈ 0.0101, μ_min ≈ 1.0e-6, ε ≈ 2.0e-3, a position error of about 1.1 mm)."""
+    l = typical_link_length(robot, link)
+    scale = KAJITA_W_POS * l**2
+    return InteriorConstants(LM_INTERIOR.mu0 * scale, LM_INTERIOR.mu_min * scale,
+                             LM_INTERIOR.bias_fade * np.sqrt(KAJITA_W_POS) * l)
 
 
 def lm_interior_start(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
@@ -207,7 +219,7 @@ def lm_interior_weights(W_E: np.ndarray, rho: float) -> np.ndarray:
 
 def lm_interior_step(J: np.ndarray, err: np.ndarray, q: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                      *, W_k: np.ndarray, w_bar: float, mu: float, energy: float = LM_INTERIOR.energy,
-                     boundary: float = LM_INTERIOR.boundary) -> np.ndarray:
+                     boundary: float = LM_INTERIOR.boundary, bias_fade: float = 0.0) -> np.ndarray:
     """One step of the joint-limit-aware LM (solve_ik(..., method="lm", limits="interior")).
 
     Sugihara's LM (lm_step) on the log-barrier objective of an interior-point method
@@ -220,28 +232,40 @@ def lm_interior_step(J: np.ndarray, err: np.ndarray, q: np.ndarray, lower: np.nd
 
         Φ_k(q) = ½ eᵀ W_k e + μ_k B(q),   B(q) = −Σ_i [ln(u_i − q_i) + ln(q_i − l_i)]
         g  = Jᵀ W_k e − μ_k ∇B,            ∇B_i  = 1/(u_i − q_i) − 1/(q_i − l_i)
-        H  = Jᵀ W_k J + μ_k diag(∇²B) + (c E_k + w̄) I,   ∇²B_ii = 1/(u_i − q_i)² + 1/(q_i − l_i)²
-        E_k = eᵀ W_k e,   Δq = H⁻¹ g
+        H  = Jᵀ W_k J + μ_k diag(∇²B) + (c E_k + w̄_k) I,   ∇²B_ii = 1/(u_i − q_i)² + 1/(q_i − l_i)²
+        E_k = eᵀ W_k e,   w̄_k = w̄·min(1, √E_k / ε),   Δq = H⁻¹ g
         then per joint  |Δq_i| ≤ τ·(distance from q_i to the limit it moves toward)
+
+    The bias fade: Sugihara's damping falls to w̄ near the target, and at a target near
+    a singular posture (a straight knee; hip-yaw and ankle-roll axes aligned) the error
+    along a direction of singular value σ ≪ √w̄ then shrinks by only σ²/(σ² + w̄) per
+    step. Letting w̄ fall with the error once it is below ε (damping ∝ ‖e‖ there, as
+    in Fan & Yuan 2005, "On the quadratic convergence of the Levenberg-Marquardt
+    method without nonsingularity assumption") restores fast convergence there; far
+    from the target nothing changes. ε = 0 (this function's default) keeps w̄.
 
     W_k = lm_interior_weights(W_E, ρ_k). An infinite limit contributes no barrier term
     and no bound on the step. With μ = 0, ρ = 1, c = 1 and τ = ∞ this is lm_step.
-    The schedules (LM_INTERIOR, _iterate_interior): μ_k = β^k μ_0, used as 0 once
+    The schedules (LM_INTERIOR, lm_interior_schedule): μ_k = β^k μ_0, used as 0 once
     below μ_min (OP3: from iteration 26 on); ρ_k = min(1, γ^k ρ_0) (1 from iteration 20).
 
     Measured on the benchmark's 10 000 reachable OP3 sole targets from the nominal
-    posture (one start, tol 1e-10, max_iter 100): 99.66 % success (default "check":
-    94.71 %), none converged outside the limits, median 28 iterations. The
-    remaining failures stop with ‖e‖ ≈ 0.05–0.3 and one to three joints pressed
+    posture (one start, tol 1e-10, max_iter 100): 99.76 % success (99.78 % on a
+    second seed; default "check": 94.71 %), none converged outside the limits,
+    median 28 iterations. Without the bias fade 99.66 %: the 10 targets it adds lie
+    near a straight knee or aligned axes and crept towards ‖e‖ < 1e-10 too slowly.
+    The remaining failures stop with ‖e‖ ≈ 0.03–1.5 and one to three joints pressed
     against a limit: local minima of the residual on the box of the limits, whose
-    basin holds the start; more iterations do not help (max_iter 300: 99.71 %).
+    basin holds the start (often the mirror branch of a solution close to a limit:
+    the knee bent the other way, or the hip yaw turned by about π); more iterations
+    do not help (max_iter 300: also 99.76 %).
     Each ingredient alone does less (clamping into the limits: 93.2 %; barrier with
     full rotation weights: ≤ 98.2 %; rotation ramp with clamping: ≤ 98.7 %).
     """
     weighted = W_k @ err
     E = err @ weighted
     du, dl = upper - q, q - lower
-    H = J.T @ (W_k @ J) + (energy * E + w_bar) * np.eye(J.shape[1])
+    H = J.T @ (W_k @ J) + (energy * E + faded_bias(w_bar, E, bias_fade)) * np.eye(J.shape[1])
     g = J.T @ weighted
     if mu > 0.0:  # (μ = 0: no barrier terms, also for a q that has reached a limit in rounding)
         H = H + np.diag(mu * (1.0 / (du * du) + 1.0 / (dl * dl)))
@@ -249,6 +273,13 @@ def lm_interior_step(J: np.ndarray, err: np.ndarray, q: np.ndarray, lower: np.nd
     dq = np.linalg.solve(H, g)
     room = boundary * np.where(dq > 0.0, du, dl)
     return np.where(np.abs(dq) > room, np.copysign(room, dq), dq)
+
+
+def faded_bias(w_bar, E, bias_fade: float):
+    """w̄_k = w̄·min(1, √E_k / ε) of lm_interior_step (E_k a number or an array); ε = 0: w̄."""
+    if bias_fade <= 0.0:
+        return w_bar + 0.0 * E
+    return w_bar * np.minimum(1.0, np.sqrt(E) / bias_fade)
 
 
 def dls_step(J: np.ndarray, err: np.ndarray, *, damping: float) -> np.ndarray:
@@ -423,7 +454,7 @@ def lm_interior_schedule(robot, link: str, max_iter: int) -> list[tuple[float, f
     """(ρ_k, μ_k) of limits="interior" for k < max_iter: ρ_{k+1} = min(1, γ ρ_k) from
     ρ_0, μ_{k+1} = β μ_k from μ_0 (lm_interior_constants), a μ_k below μ_min given as 0
     (LM_INTERIOR). The fast paths run the same recurrences in the same order."""
-    mu, mu_min = lm_interior_constants(robot, link)
+    mu, mu_min, _ = lm_interior_constants(robot, link)
     rho = LM_INTERIOR.rot0
     schedule = []
     for _ in range(max_iter):
@@ -436,11 +467,12 @@ def _interior_steps(robot, link, options, columns, max_iter):
     """step_at for limits="interior": lm_interior_step with (ρ_k, μ_k) of lm_interior_schedule."""
     lower, upper = (limit[columns] for limit in robot.joint_limits)
     schedule = lm_interior_schedule(robot, link, max_iter)
+    bias_fade = lm_interior_constants(robot, link).bias_fade
 
     def lm_interior(J, err, q, iteration):
         rho, mu = schedule[iteration]
         return lm_interior_step(J, err, q, lower, upper, W_k=lm_interior_weights(options["W_E"], rho),
-                                w_bar=options["w_bar"], mu=mu)
+                                w_bar=options["w_bar"], mu=mu, bias_fade=bias_fade)
 
     lm_interior.__name__ = "lm_interior_step"
     return lm_interior

@@ -42,3 +42,13 @@ def test_report_section_rebuilds_the_table_from_the_csv(rows, tmp_path):
     assert len(table) == 1 + 4  # header + the four judged rows; the compile row is informational
     assert all(line.count(" | ") == table[0].count(" | ") for line in table)  # "|Δ|" is escaped
     assert sum("NOT reached" in line for line in table) == 2
+
+
+def test_paired_alternates_each_fast_path_with_one_peer_only():
+    log = []
+    calls = {name: (lambda name=name: log.append(name)) for name in ("a", "b", "p", "q")}
+    times = fast_targets.paired({"a": calls["a"], "b": calls["b"]}, {"p": calls["p"], "q": calls["q"]}, 3)
+    assert set(times) == {("a", "p"), ("a", "q"), ("b", "p"), ("b", "q")}
+    assert all(len(pair) == 2 and min(pair) >= 0 for pair in times.values())
+    # four runs of 2 × (1 warm-up + 3 rounds), in order, each of one pair alternating
+    assert [log[i:i + 8] for i in range(0, 32, 8)] == [[x, y] * 4 for x, y in times]

@@ -4,7 +4,8 @@ The batched numpy (lm_batch.lm_batch) and numba (kernels_numba.lm_batch_solve) v
 against the reference on random batches (≤ 1e-12 on q, the same success, convergence
 and iterations); every result within the limits (successes strictly inside), also
 from starts outside them; a success-rate check from the nominal posture that the variant passes and the
-lecture's default does not; the default path unchanged by the new option.
+lecture's default does not; convergence near singular postures thanks to the bias fade;
+the default path unchanged by the new option.
 """
 
 from __future__ import annotations
@@ -115,6 +116,32 @@ def test_interior_beats_the_default_from_the_nominal_posture(nominal):
     for i in range(20):
         r = solve_ik(ROBOT, wl.frames[i], wl.targets[i], method="lm", q0=nominal, limits="interior")
         assert r.success and r.within_limits and r.position_error < 1e-10
+
+
+def _converged_near_singularities(nominal) -> int:
+    """Targets (of 120: 40 per near-singular family, within 3° of the singular posture) on
+    which the reference's interior LM converges from the nominal posture."""
+    converged = 0
+    for family in ("near_singular_knee", "near_singular_yaw_roll", "near_singular_roll_roll"):
+        wl = generate(WorkloadSpec(family, "op3", 40, 3))
+        converged += sum(solve_ik(ROBOT, frame, t, method="lm", q0=nominal, limits="interior").converged
+                         for frame, t in zip(wl.frames, wl.targets))
+    return converged
+
+
+def test_the_bias_fade_converges_near_singular_postures(nominal, monkeypatch):
+    """w̄_k = w̄·min(1, √E_k / ε): measured 120/120 converged; with ε = 0 (w̄ kept, as
+    Sugihara's damping) 111/120, the others creeping along the singular direction."""
+    assert ik.lm_interior_constants(ROBOT, FEET[0]).bias_fade > 0.0
+    assert _converged_near_singularities(nominal) == 120
+    monkeypatch.setattr(ik, "LM_INTERIOR", ik.LM_INTERIOR._replace(bias_fade=0.0))
+    assert ik.lm_interior_constants(ROBOT, FEET[0]).bias_fade == 0.0
+    assert _converged_near_singularities(nominal) < 115
+
+
+def test_faded_bias():
+    assert ik.faded_bias(2.0, 1e-6, 0.0) == 2.0  # ε = 0: w̄ kept
+    np.testing.assert_allclose(ik.faded_bias(2.0, np.array([1e-6, 4.0]), 0.01), [0.2, 2.0])
 
 
 def test_the_default_is_unchanged_by_the_option(sample, nominal, nb):

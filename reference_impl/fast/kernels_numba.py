@@ -524,13 +524,14 @@ def _normal_equations(J, e, W, We, WJ, H, g, route, column):
 
 @njit(**JIT)
 def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, max_iter, interior, mu0, mu_min,
-              rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain, route, target,
+              bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain, route, target,
               parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
     """ik.solve_ik's loop for each target in turn (see lm_batch.py); Q holds the starts and
     receives the last iterates. interior False: ik.lm_step (the later arguments unused);
     True: ik.lm_interior_step (limits="interior"): the rotation weights × ρ_k, damping
-    c·E_k + w̄, the barrier terms while μ_k ≥ μ_min, each joint at most τ of the way to its
-    limit; Q then holds starts already moved inside."""
+    c·E_k + w̄_k (w̄_k = w̄·min(1, √E_k / ε), ε = bias_fade; ε = 0 keeps w̄), the barrier
+    terms while μ_k ≥ μ_min, each joint at most τ of the way to its limit; Q then holds
+    starts already moved inside."""
     dof, L, k = Q.shape[1], parent.shape[0], route.shape[0]
     SC = np.zeros((3, 1, dof))  # sin q, cos q, q of the current iterate
     q = SC[2]
@@ -560,11 +561,12 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, ma
                     for c in range(6):
                         W[r, c] = W_E[r, c] * (sw[r] * sw[c])
             energy = _normal_equations(J, e, W, We, WJ, H, g, route, column)
+            bias = w_bar * min(1.0, math.sqrt(energy) / bias_fade) if bias_fade > 0.0 else w_bar  # ik.faded_bias
             for m in range(k):
                 if not interior:
                     H[m, m] += energy + w_bar
                     continue
-                H[m, m] += energy_scale * energy + w_bar
+                H[m, m] += energy_scale * energy + bias
                 du[m] = upper[m] - q[0, column[route[m]]]
                 dl[m] = q[0, column[route[m]]] - lower[m]
                 if mu >= mu_min:
@@ -602,11 +604,11 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
     error_norm = np.full(n, np.nan)
     c = lm_batch.ik.LM_INTERIOR
     interior = lm_batch.check_limits_option(limits) == "interior"
-    mu0, mu_min = lm_batch.interior_constants(layout, link) if interior else (0.0, 0.0)
+    mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link) if interior else (0.0, 0.0, 0.0)
     if interior:
         Q = lm_batch.interior_start(layout, plan, Q)
     _lm_batch(T, Q, converged, iterations, error_norm, W, w, float(tol), int(max_iter), interior, mu0, mu_min,
-              c.rot0, c.rot_growth, c.mu_decay, c.energy, c.boundary, plan.lower, plan.upper, plan.chain,
+              bias_fade, c.rot0, c.rot_growth, c.mu_decay, c.energy, c.boundary, plan.lower, plan.upper, plan.chain,
               plan.route, plan.target, *model(layout), layout.axis)
     return lm_batch.finish(layout, plan, Q, converged, iterations, error_norm)
 

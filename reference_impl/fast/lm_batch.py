@@ -17,8 +17,9 @@ start again from random configurations inside the limits (TRAC-IK style).
 
 limits="interior" is the reference's opt-in joint-limit-aware LM (ik.lm_interior_step:
 log barrier with a decreasing weight μ_k, rotation weights ramped by ρ_k, damping
-c·E_k + w̄, each joint at most τ of the way to its limit per step; the start moved
-inside by ik.lm_interior_start), batched the same way. Every target starts at
+c·E_k + w̄_k with the bias w̄ faded near the target (ik.faded_bias), each joint at
+most τ of the way to its limit per step; the start moved inside by
+ik.lm_interior_start), batched the same way. Every target starts at
 iteration 0 together, so μ_k and ρ_k are shared scalars of the iteration.
 """
 
@@ -168,8 +169,8 @@ def check_limits_option(limits: str) -> str:
 
 
 @lru_cache(maxsize=64)
-def interior_constants(layout: Layout, link: str) -> tuple[float, float]:
-    """(μ_0, μ_min) of limits="interior", ik.lm_interior_constants."""
+def interior_constants(layout: Layout, link: str) -> ik.InteriorConstants:
+    """(μ_0, μ_min, ε) of limits="interior", ik.lm_interior_constants."""
     return ik.lm_interior_constants(layout.robot, link)
 
 
@@ -191,7 +192,8 @@ def lm_batch(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, to
     Q = start_batch(layout, q0, len(T))
     if check_limits_option(limits) == "interior":
         Q = interior_start(layout, plan, Q)
-        step = _interior_step(plan, W, w_bar, ik.lm_interior_schedule(layout.robot, link, max_iter))
+        step = _interior_step(plan, W, w_bar, ik.lm_interior_schedule(layout.robot, link, max_iter),
+                              interior_constants(layout, link).bias_fade)
     else:
         step = partial(_lm_step, W, w_bar)
     return _iterate(layout, plan, T, Q, tol, max_iter, step)
@@ -211,14 +213,14 @@ def _lm_step(W, w_bar, iteration, J, e, q):
     return np.linalg.solve(H, g[..., None])[..., 0]
 
 
-def _interior_step(plan: LMPlan, W_E, w_bar, schedule):
-    """ik.lm_interior_step batched, with (ρ_k, μ_k) = schedule[iteration]."""
+def _interior_step(plan: LMPlan, W_E, w_bar, schedule, bias_fade: float):
+    """ik.lm_interior_step batched, with (ρ_k, μ_k) = schedule[iteration] and ε = bias_fade."""
     c, tau, lower, upper = ik.LM_INTERIOR.energy, ik.LM_INTERIOR.boundary, plan.lower, plan.upper
 
     def step(iteration, J, e, q):
         rho, mu = schedule[iteration]
         JWJ, g, E = _normal_equations(ik.lm_interior_weights(W_E, rho), J, e)
-        H = JWJ + (c * E + w_bar)[:, None, None] * np.eye(J.shape[1])
+        H = JWJ + (c * E + ik.faded_bias(w_bar, E, bias_fade))[:, None, None] * np.eye(J.shape[1])
         du, dl = upper - q, q - lower
         if mu > 0.0:  # the barrier terms
             H = H + (mu * (1.0 / (du * du) + 1.0 / (dl * dl)))[:, :, None] * np.eye(J.shape[1])
