@@ -478,9 +478,12 @@ def lm_rows(rows: Rows, s: Setup) -> None:
                 rows.missing("lm", path, metric, "placo" if "time" in metric else "", "<=" if "time" in metric else ">=",
                              1.0 if "time" in metric else 99.9, "s" if "time" in metric else "%", s.numba_reason)
             continue
-        for limits in ("check", "interior"):
+        for limits in LM_VARIANTS:
             _lm_variant_rows(rows, s, path, paths[path], limits, settings, feet, placo_median, placo_note,
                              placo_reason)
+    path = "numba" if "numba" in paths else "numpy"
+    for limits in LM_VARIANTS:
+        _other_seed_rows(rows, s, path, paths[path], limits, settings)
 
 
 LM_VARIANTS = {  # limits option -> (label in the metric, what it is)
@@ -488,7 +491,30 @@ LM_VARIANTS = {  # limits option -> (label in the metric, what it is)
                   "the lecture"),
     "interior": (", limits=\"interior\"", "ik.py's joint-limit-aware LM (log barrier + rotation-weight ramp + bias fade, "
                                           "ik.lm_interior_step; not the lecture's), ‖e‖ < 1e-10, 100 iterations"),
+    "fallback": (", limits=\"fallback\"", "ik.py's LM, then its limits=\"interior\" for the targets whose answer "
+                                          "failed, from the same nominal posture (no other start; not the lecture's), "
+                                          "‖e‖ < 1e-10, ≤ 100 iterations each"),
 }
+OTHER_SEEDS = 5  # workload seeds seed + 1 ... seed + 5: how much a success rate moves with the sample
+
+
+def _other_seed_rows(rows: Rows, s: Setup, path, solve, limits, settings) -> None:
+    """The one-start success rate of an LM variant on OTHER_SEEDS other samples of 10 000
+    reachable targets (informational: the target is judged on the suite's sample)."""
+    from bench.workloads import WorkloadSpec, generate
+
+    label, _ = LM_VARIANTS[limits]
+    options = dict(tol=min(settings.position_tol, settings.rotation_tol), max_iter=settings.max_iter, limits=limits)
+    seeds = [s.seed + k for k in range(1, OTHER_SEEDS + 1)]
+    rates = []
+    for seed in seeds:
+        workload = generate(WorkloadSpec("reachable", ROBOT, N, seed))
+        success = [solve(s.layout, foot, workload.targets[idx], s.q0, **options).success
+                   for foot, _, idx in s.by_foot(workload)]
+        rates.append(100 * np.concatenate(success).mean())
+    rows.info("lm", path, f"success rate from the nominal posture (one start){label}, lowest of {OTHER_SEEDS} "
+              "other samples", min(rates), "%", "samples of 10 000 reachable targets at seeds "
+              + ", ".join(f"{seed}: {rate:.2f} %" for seed, rate in zip(seeds, rates)))
 
 
 def _lm_variant_rows(rows: Rows, s: Setup, path, solve, limits, settings, feet, placo_median, placo_note,

@@ -17,9 +17,10 @@ tol is a bound on ‖err‖ (Euclidean norm of the 6-vector, metres and radians 
 as in the lecture); ‖err‖ < tol implies position error < tol m and rotation
 error < tol rad. Joint limits are not enforced during the iteration (the
 lecture checks them afterwards); a solution outside them is reported with
-within_limits False and success False. The one opt-in exception is
+within_limits False and success False. The opt-in exceptions are
 solve_ik(..., method="lm", limits="interior"), a joint-limit-aware LM whose iterates
-never leave the limits (lm_interior_step; not the lecture's).
+never leave the limits (lm_interior_step; not the lecture's), and limits="fallback",
+the lecture's LM with that one run again from the same start where it fails.
 
 Revolute angles are reported modulo 2π, in [mid − π, mid + π) around the centre
 mid of their range (see wrap_revolute): a full turn is the same pose, and the
@@ -35,6 +36,7 @@ current; joints off the route keep their values (unless q0 set them).
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from typing import NamedTuple
 
 import numpy as np
@@ -178,7 +180,7 @@ class LMInterior(NamedTuple):
 
 
 LM_INTERIOR = LMInterior()
-LM_LIMITS = ("check", "interior")
+LM_LIMITS = ("check", "interior", "fallback")
 
 
 class InteriorConstants(NamedTuple):
@@ -385,10 +387,12 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
     the step: "newton" (newton_step, option step=η), "lm" (lm_step, options W_E,
     w_bar; defaults from lm_weights), "dls" (dls_step, option damping=λ; default
     dls_damping). "lm" also takes limits="check" (the default: the lecture's loop,
-    limits checked afterwards) or limits="interior" (lm_interior_step: the start is
+    limits checked afterwards), limits="interior" (lm_interior_step: the start is
     moved inside the limits by lm_interior_start; every iterate stays within them,
     strictly inside while the barrier is on, afterwards a joint pressed against a
-    limit may come to rest on it in rounding; not the lecture's).
+    limit may come to rest on it in rounding; not the lecture's) or
+    limits="fallback" ("check", and where its answer fails, "interior" from the same
+    start; iterations counts both; not the lecture's).
     success = converged (‖err‖ < tol) AND finite AND within the joint limits; position_error and rotation_error are recomputed by forward
     kinematics from the returned q; wrap_angles=False skips the modulo-2π report
     (the joint-limit check then sees the raw angles). A singular or non-finite step ends the solve
@@ -407,6 +411,9 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
         raise ValueError(f"max_iter must be a non-negative integer, got {max_iter!r}")
     if not tol > 0:
         raise ValueError(f"tol must be positive, got {tol!r}")
+    if limits == "fallback":
+        return _solve_with_fallback(robot, link, target, start_vector(robot, link, q0), max_iter, tol,
+                                    wrap_angles, options)
     robot.set_joint_angles(start_vector(robot, link, q0))
     columns = [robot.joint_index(j) for j in route]
     if limits == "interior":
@@ -422,6 +429,18 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
     if wrap_angles:
         robot.forward_kinematics(wrap_revolute(robot, robot.joint_angles()))
     return _result(robot, link, target, route, method, iterations, converged, message)
+
+
+def _solve_with_fallback(robot, link, target, start, max_iter, tol, wrap_angles, options) -> IKResult:
+    """limits="fallback": the lecture's LM (limits="check") from start; where its answer
+    fails (outside the limits, not converged), limits="interior" from the same start.
+    iterations counts both runs."""
+    first = solve_ik(robot, link, target, "lm", start, max_iter, tol, wrap_angles, limits="check", **options)
+    if first.success:
+        return first
+    second = solve_ik(robot, link, target, "lm", start, max_iter, tol, wrap_angles, limits="interior", **options)
+    return replace(second, iterations=first.iterations + second.iterations,
+                   message=f"{second.message} (limits=\"interior\" after limits=\"check\": {first.message})")
 
 
 def _iterate(robot, link, target, step_at, columns, max_iter, tol):

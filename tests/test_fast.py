@@ -365,7 +365,7 @@ def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
         request.getfixturevalue("nb")
     adapter = (ReferenceFastNumbaAdapter if path == "numba" else ReferenceFastNumpyAdapter)(OP3)
     reference = ReferenceAdapter(OP3)
-    assert adapter.capabilities.batched and set(adapter.ik_methods) == {"lm", "lm_interior", "analytic"}
+    assert adapter.capabilities.batched and set(adapter.ik_methods) == {"lm", "lm_interior", "lm_fallback", "analytic"}
     assert adapter.ik_batch_methods == adapter.ik_methods
     Q = random_q(20, seed=16)
     frames = ["l_leg_end", "r_leg_end", "body_link"]
@@ -390,10 +390,11 @@ def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
     from reference_impl import load_robot, solve_ik
 
     robot = load_robot(OP3.urdf)
-    for outcome, target in zip(adapter.ik_batch(T[:6], "l_leg_end", q0, settings, "lm_interior"), T[:6]):
-        ref = solve_ik(robot, "l_leg_end", target, method="lm", q0=q0, limits="interior", tol=1e-10)
-        assert outcome.library_success == ref.success
-        np.testing.assert_allclose(outcome.q, robot.joint_angles(), rtol=0, atol=1e-9)
+    for method, limits in (("lm_interior", "interior"), ("lm_fallback", "fallback")):
+        for outcome, target in zip(adapter.ik_batch(T[:6], "l_leg_end", q0, settings, method), T[:6]):
+            ref = solve_ik(robot, "l_leg_end", target, method="lm", q0=q0, limits=limits, tol=1e-10)
+            assert outcome.library_success == ref.success and outcome.iterations == ref.iterations
+            np.testing.assert_allclose(outcome.q, robot.joint_angles(), rtol=0, atol=1e-9)
 
 
 # -- the measurement module (no timings run here) -----------------------------------------------

@@ -51,8 +51,8 @@ def sample():
     return {foot: wl.targets[frames == foot][:40] for foot in FEET}, starts
 
 
-def _reference(foot, targets, starts):
-    return [solve_ik(ROBOT, foot, t, method="lm", q0=q, limits="interior") for t, q in zip(targets, starts)]
+def _reference(foot, targets, starts, limits="interior"):
+    return [solve_ik(ROBOT, foot, t, method="lm", q0=q, limits=limits) for t, q in zip(targets, starts)]
 
 
 def _route_q(results, foot):
@@ -66,14 +66,23 @@ def reference(sample, nominal):
             for foot in FEET for start in ("random", "nominal")}
 
 
+@pytest.fixture(scope="module")
+def reference_fallback(sample, nominal):
+    targets, starts = sample
+    return {(foot, start): _reference(foot, targets[foot], starts if start == "random" else [nominal] * 40,
+                                      "fallback")
+            for foot in FEET for start in ("random", "nominal")}
+
+
+@pytest.mark.parametrize("limits", ["interior", "fallback"])
 @pytest.mark.parametrize("path", ["numpy", "numba"])
 @pytest.mark.parametrize("start", ["nominal", "random"])
 @pytest.mark.parametrize("foot", FEET)
-def test_batched_interior_lm_equals_the_reference(path, start, foot, sample, nominal, reference, request):
+def test_batched_interior_lm_equals_the_reference(limits, path, start, foot, sample, nominal, request):
     solve = request.getfixturevalue("nb").lm_batch_solve if path == "numba" else lm_batch.lm_batch
     targets, starts = sample
-    ref = reference[(foot, start)]
-    out = solve(LAYOUT, foot, targets[foot], starts if start == "random" else nominal, limits="interior")
+    ref = request.getfixturevalue("reference" if limits == "interior" else "reference_fallback")[(foot, start)]
+    out = solve(LAYOUT, foot, targets[foot], starts if start == "random" else nominal, limits=limits)
     np.testing.assert_array_equal(out.success, [r.success for r in ref])
     np.testing.assert_array_equal(out.converged, [r.converged for r in ref])
     np.testing.assert_array_equal(out.within_limits, [r.within_limits for r in ref])
@@ -99,6 +108,23 @@ def test_interior_results_stay_strictly_inside_the_limits(sample, reference):
         assert ((out.q[:, columns] > lower) & (out.q[:, columns] < upper)).all()
 
 
+def test_fallback_runs_interior_from_the_same_start_where_check_fails(sample, nominal, reference_fallback):
+    targets, starts = sample
+    for foot in FEET:
+        for start, q0 in (("random", starts), ("nominal", nominal)):
+            check = lm_batch.lm_batch(LAYOUT, foot, targets[foot], q0)
+            interior = lm_batch.lm_batch(LAYOUT, foot, targets[foot], q0, limits="interior")
+            ref = reference_fallback[(foot, start)]
+            assert (~check.success).any()  # the sample exercises the second run
+            for i, r in enumerate(ref):
+                if check.success[i]:
+                    assert r.iterations == check.iterations[i] and r.success
+                else:
+                    assert r.iterations == check.iterations[i] + interior.iterations[i]
+                    assert r.success == interior.success[i] and 'limits="interior" after' in r.message
+            np.testing.assert_array_equal([r.success for r in ref], check.success | interior.success)
+
+
 def test_interior_beats_the_default_from_the_nominal_posture(nominal):
     """300 reachable targets (both feet), one start: the nominal posture. Measured on this
     sample: default 283/300, interior 300/300 (on the benchmark's 10 000: 94.71 % vs
@@ -112,6 +138,7 @@ def test_interior_beats_the_default_from_the_nominal_posture(nominal):
         rate[limits] = np.concatenate(success).mean()
     assert rate["interior"] >= 0.99
     assert rate["check"] <= 0.97
+    assert rate["fallback"] >= rate["interior"]
     # the reference agrees on the first targets of the sample
     for i in range(20):
         r = solve_ik(ROBOT, wl.frames[i], wl.targets[i], method="lm", q0=nominal, limits="interior")

@@ -20,9 +20,11 @@ IK methods:
     enforced (capabilities.ik_joint_limits False: success needs q inside them);
     the time limit cannot be checked inside a batched solve (recorded).
   * "lm_interior": the same LM with limits="interior" (ik.lm_interior_step: a log
-    barrier keeps every iterate inside the joint limits; not the lecture's). The
-    recursive "reference" adapter leaves it out: its loop is tested equal to these
-    (tests/test_lm_limits.py) and would cost ~14 ms per solve in the IK protocol.
+    barrier keeps every iterate inside the joint limits; not the lecture's), and
+    "lm_fallback", limits="fallback" ("lm", then "lm_interior" from the same start
+    for the targets whose answer failed). The recursive "reference" adapter leaves
+    both out: its loops are tested equal to these (tests/test_lm_limits.py) and
+    would cost ~14 ms per solve in the IK protocol.
   * "analytic": the closed-form leg IK of reference_impl.analytic for the foot
     frames of robots that have one (spec.feet), batched.
 ik_batch solves all targets of one frame in one call (targets share the frame).
@@ -45,7 +47,11 @@ class ReferenceFastNumpyAdapter(Adapter):
     name = "reference_fast_numpy"
     library = "humanoid-leg-kinematics-bench"
     capabilities = Capabilities(batched=True, mass=False, ik_joint_limits=False)
-    ik_methods = ("lm", "lm_interior", "analytic")
+    ik_methods = ("lm", "lm_interior", "lm_fallback", "analytic")
+    LM_LIMITS = {"lm": "check", "lm_interior": "interior", "lm_fallback": "fallback"}  # method -> limits option
+    LIMITS_USED = {"check": "joint limits not enforced",
+                   "interior": "joint limits: interior (log barrier, iterates stay inside)",
+                   "fallback": "joint limits not enforced, then interior for the failures"}
 
     @property
     def ik_batch_methods(self) -> tuple[str, ...]:
@@ -66,7 +72,7 @@ class ReferenceFastNumpyAdapter(Adapter):
         self.joint_names = list(self.layout.joint_names)
         self._legs: dict[str, object] = {}
         if not self._has_closed_form():
-            self.ik_methods = ("lm", "lm_interior")
+            self.ik_methods = ("lm", "lm_interior", "lm_fallback")
 
     # -- backend hooks (the numba adapter overrides these) ---------------------------------
     def _fk_batch(self, Q):
@@ -142,12 +148,10 @@ class ReferenceFastNumpyAdapter(Adapter):
                               settings_used=used)
                     for q, ok, b in zip(Q, out.success, out.branch)]
         tol = min(settings.position_tol, settings.rotation_tol)
-        limits = "interior" if method == "lm_interior" else "check"
+        limits = self.LM_LIMITS[method]
         out = self._lm(frame, targets, starts, tol, settings.max_iter, limits)
         used = (f"tol {tol:g} on ‖e‖ (min of position/rotation), max_iter {settings.max_iter}, "
-                "ik.lm_weights W_E and w̄, no time limit inside the batch, "
-                + ("joint limits: interior (log barrier, iterates stay inside)" if limits == "interior"
-                   else "joint limits not enforced"))
+                f"ik.lm_weights W_E and w̄, no time limit inside the batch, {self.LIMITS_USED[limits]}")
         return [IKOutcome(q=q, library_success=bool(ok), iterations=int(it),
                           message=f"‖e‖ = {err:.3g} after {int(it)} iterations", settings_used=used)
                 for q, ok, it, err in zip(out.q, out.success, out.iterations, out.error_norm)]

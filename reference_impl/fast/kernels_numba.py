@@ -594,8 +594,11 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, ma
 def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, tol: float = 1e-10,
                    max_iter: int = 100, limits: str = "check") -> lm_batch.LMBatchResult:
     """lm_batch.lm_batch, compiled: one target at a time, the same iterates and results
-    (limits="check" or "interior", as lm_batch.lm_batch)."""
+    (limits="check", "interior" or "fallback", as lm_batch.lm_batch)."""
     T = np.ascontiguousarray(analytic_batch.as_targets(targets))
+    if lm_batch.check_limits_option(limits) == "fallback":
+        return lm_batch.with_fallback(lm_batch_solve, layout, link, T, q0, W_E=W_E, w_bar=w_bar, tol=tol,
+                                      max_iter=max_iter)
     n = len(T)
     Q = lm_batch.start_batch(layout, q0, n)
     plan = lm_batch.lm_plan(layout, link)
@@ -603,7 +606,7 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
     converged, iterations = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.int64)
     error_norm = np.full(n, np.nan)
     c = lm_batch.ik.LM_INTERIOR
-    interior = lm_batch.check_limits_option(limits) == "interior"
+    interior = limits == "interior"
     mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link) if interior else (0.0, 0.0, 0.0)
     if interior:
         Q = lm_batch.interior_start(layout, plan, Q)

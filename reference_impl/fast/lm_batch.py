@@ -185,12 +185,15 @@ def lm_batch(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, to
     """LM from q0 ((dof,) or (N, dof)) to each target pose (N, 4, 4) of link, batched.
 
     limits="check" (default): ik.solve_ik's "lm"; limits="interior": its joint-limit-aware
-    variant (ik.lm_interior_step), see the module docstring."""
+    variant (ik.lm_interior_step), see the module docstring; limits="fallback": the two
+    in turn (with_fallback)."""
     T = as_targets(targets)
+    if check_limits_option(limits) == "fallback":
+        return with_fallback(lm_batch, layout, link, T, q0, W_E=W_E, w_bar=w_bar, tol=tol, max_iter=max_iter)
     plan = lm_plan(layout, link)
     W, w_bar = weights(plan, W_E, w_bar)
     Q = start_batch(layout, q0, len(T))
-    if check_limits_option(limits) == "interior":
+    if limits == "interior":
         Q = interior_start(layout, plan, Q)
         step = _interior_step(plan, W, w_bar, ik.lm_interior_schedule(layout.robot, link, max_iter),
                               interior_constants(layout, link).bias_fade)
@@ -264,6 +267,26 @@ def _iterate(layout: Layout, plan: LMPlan, T, Q, tol: float, max_iter: int, step
         if not len(active):
             break
     return finish(layout, plan, Q, converged, iterations, error_norm)
+
+
+def with_fallback(solve, layout: Layout, link: str, targets, q0, **options) -> LMBatchResult:
+    """limits="fallback" of ik.solve_ik for a batch: solve (lm_batch, or the compiled
+    kernels_numba.lm_batch_solve) with limits="check" from q0, then with
+    limits="interior" from the same starts for the targets whose answer failed;
+    iterations counts both runs."""
+    T = as_targets(targets)
+    Q0 = start_batch(layout, q0, len(T))
+    first = solve(layout, link, T, Q0, limits="check", **options)
+    todo = np.flatnonzero(~first.success)
+    if not len(todo):
+        return first
+    second = solve(layout, link, T[todo], Q0[todo], limits="interior", **options)
+    fields = [np.array(f) for f in first]
+    for mine, theirs in zip(fields, second):
+        mine[todo] = theirs
+    result = LMBatchResult(*fields)
+    result.iterations[todo] += first.iterations[todo]
+    return result
 
 
 def random_starts(layout: Layout, link: str, q0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
