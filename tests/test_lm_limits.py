@@ -128,7 +128,7 @@ def test_fallback_runs_interior_from_the_same_start_where_check_fails(sample, no
 def test_interior_beats_the_default_from_the_nominal_posture(nominal):
     """300 reachable targets (both feet), one start: the nominal posture. Measured on this
     sample: default 283/300, interior 300/300 (on the benchmark's 10 000: 94.71 % vs
-    99.66 %)."""
+    99.76 %, fallback 99.94 %)."""
     wl = generate(WorkloadSpec("reachable", "op3", 300, 3))
     frames = np.array(wl.frames)
     rate = {}
