@@ -19,8 +19,9 @@ error < tol rad. Joint limits are not enforced during the iteration (the
 lecture checks them afterwards); a solution outside them is reported with
 within_limits False and success False. The opt-in exceptions are
 solve_ik(..., method="lm", limits="interior"), a joint-limit-aware LM whose iterates
-never leave the limits (lm_interior_step; not the lecture's), and limits="fallback",
-the lecture's LM with that one run again from the same start where it fails.
+never leave the limits (lm_interior_step; not the lecture's), and limits="fallback":
+the lecture's LM, then that joint-limit-aware LM from the same start where the
+lecture's answer fails.
 
 Revolute angles are reported modulo 2π, in [mid − π, mid + π) around the centre
 mid of their range (see wrap_revolute): a full turn is the same pose, and the
