@@ -495,6 +495,11 @@ LM_VARIANTS = {  # limits option -> (label in the metric, what it is)
                                           "failed, from the same nominal posture (no other start; not the lecture's), "
                                           "‖e‖ < 1e-10, ≤ 100 iterations each"),
 }
+def _lm_options(settings, limits: str) -> dict:
+    """The batched LM's keyword options for the suite's stopping rule and a limits option."""
+    return dict(tol=min(settings.position_tol, settings.rotation_tol), max_iter=settings.max_iter, limits=limits)
+
+
 OTHER_SEEDS = 5  # workload seeds seed + 1 ... seed + 5: how much a success rate moves with the sample
 
 
@@ -504,7 +509,7 @@ def _other_seed_rows(rows: Rows, s: Setup, path, solve, limits, settings) -> Non
     from bench.workloads import WorkloadSpec, generate
 
     label, _ = LM_VARIANTS[limits]
-    options = dict(tol=min(settings.position_tol, settings.rotation_tol), max_iter=settings.max_iter, limits=limits)
+    options = _lm_options(settings, limits)
     seeds = [s.seed + k for k in range(1, OTHER_SEEDS + 1)]
     rates = []
     for seed in seeds:
@@ -521,8 +526,7 @@ def _lm_variant_rows(rows: Rows, s: Setup, path, solve, limits, settings, feet, 
                      placo_reason) -> None:
     """Success, batched time, latency and the restart variant of one LM variant on one path."""
     label, what = LM_VARIANTS[limits]
-    tol, T = min(settings.position_tol, settings.rotation_tol), s.reachable.targets
-    options = dict(tol=tol, max_iter=settings.max_iter, limits=limits)
+    T, options = s.reachable.targets, _lm_options(settings, limits)
 
     def batch():
         return [solve(s.layout, foot, T[idx], s.q0, **options) for foot, _, idx in feet]

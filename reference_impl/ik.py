@@ -184,6 +184,13 @@ LM_INTERIOR = LMInterior()
 LM_LIMITS = ("check", "interior", "fallback")
 
 
+def check_lm_limits(limits: str) -> str:
+    """limits itself if it is one of LM_LIMITS (the "lm" option), else ValueError naming them."""
+    if limits not in LM_LIMITS:
+        raise ValueError(f"limits must be one of {', '.join(map(repr, LM_LIMITS))}, got {limits!r}")
+    return limits
+
+
 class InteriorConstants(NamedTuple):
     """LM_INTERIOR's relative constants made absolute for one robot and link."""
 
@@ -361,8 +368,7 @@ def _method_options(robot, link: str, method: str, options: dict) -> dict:
     merged = {**defaults, **options}
     if method == "lm":
         merged["W_E"] = _weight_matrix(merged["W_E"])
-        if merged["limits"] not in LM_LIMITS:
-            raise ValueError(f"limits must be one of {', '.join(map(repr, LM_LIMITS))}, got {merged['limits']!r}")
+        check_lm_limits(merged["limits"])
     return merged
 
 

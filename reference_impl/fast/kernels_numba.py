@@ -596,7 +596,7 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
     """lm_batch.lm_batch, compiled: one target at a time, the same iterates and results
     (limits="check", "interior" or "fallback", as lm_batch.lm_batch)."""
     T = np.ascontiguousarray(analytic_batch.as_targets(targets))
-    if lm_batch.check_limits_option(limits) == "fallback":
+    if lm_batch.ik.check_lm_limits(limits) == "fallback":
         return lm_batch.with_fallback(lm_batch_solve, layout, link, T, q0, W_E=W_E, w_bar=w_bar, tol=tol,
                                       max_iter=max_iter)
     n = len(T)

@@ -162,12 +162,6 @@ def _route_jacobian(layout: Layout, p, R, target: int, route: np.ndarray) -> np.
     return J
 
 
-def check_limits_option(limits: str) -> str:
-    if limits not in ik.LM_LIMITS:
-        raise ValueError(f"limits must be one of {', '.join(map(repr, ik.LM_LIMITS))}, got {limits!r}")
-    return limits
-
-
 @lru_cache(maxsize=64)
 def interior_constants(layout: Layout, link: str) -> ik.InteriorConstants:
     """(μ_0, μ_min, ε) of limits="interior", ik.lm_interior_constants."""
@@ -188,7 +182,7 @@ def lm_batch(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, to
     variant (ik.lm_interior_step), see the module docstring; limits="fallback": the two
     in turn (with_fallback)."""
     T = as_targets(targets)
-    if check_limits_option(limits) == "fallback":
+    if ik.check_lm_limits(limits) == "fallback":
         return with_fallback(lm_batch, layout, link, T, q0, W_E=W_E, w_bar=w_bar, tol=tol, max_iter=max_iter)
     plan = lm_plan(layout, link)
     W, w_bar = weights(plan, W_E, w_bar)
@@ -280,13 +274,17 @@ def with_fallback(solve, layout: Layout, link: str, targets, q0, **options) -> L
     todo = np.flatnonzero(~first.success)
     if not len(todo):
         return first
-    second = solve(layout, link, T[todo], Q0[todo], limits="interior", **options)
     fields = [np.array(f) for f in first]
-    for mine, theirs in zip(fields, second):
-        mine[todo] = theirs
+    _replace_rows(fields, todo, solve(layout, link, T[todo], Q0[todo], limits="interior", **options))
     result = LMBatchResult(*fields)
     result.iterations[todo] += first.iterations[todo]
     return result
+
+
+def _replace_rows(fields: list[np.ndarray], rows: np.ndarray, other: LMBatchResult) -> None:
+    """fields (the arrays of an LMBatchResult) with rows replaced by other's, in place."""
+    for mine, theirs in zip(fields, other):
+        mine[rows] = theirs
 
 
 def random_starts(layout: Layout, link: str, q0: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -316,9 +314,8 @@ def with_restarts(solve, layout: Layout, link: str, targets, q0, restarts: int, 
         todo = np.flatnonzero(~fields[1])
         if not len(todo):
             break
-        retry = solve(layout, link, T[todo], random_starts(layout, link, fields[0][todo], rng), **options)
-        for mine, theirs in zip(fields, retry):
-            mine[todo] = theirs
+        _replace_rows(fields, todo, solve(layout, link, T[todo], random_starts(layout, link, fields[0][todo], rng),
+                                          **options))
         starts[todo] += 1
     return LMBatchResult(*fields), starts
 
