@@ -18,10 +18,11 @@ Measurement (the same for every row):
     fast path and its peer alternate (so drifts in machine load hit both), nothing
     else running between their rounds (`paired`); the median round is reported.
     Compile times are measured before, on their own rows.
-  * The batched FK is memory-bound, so its time depends on what ran before it: one
-    more row measures it alternating with every FK of the table (numpy,
-    pytorch-kinematics, Pinocchio), whose memory traffic evicts its 14 MB output
-    between rounds.
+  * The batched FK writes 14 MB per call, far more than the cache holds: after
+    anything else has run (the peer's round), its output is cold and its time
+    depends on the memory traffic of the moment (the kernels prefetch the output
+    rows for writing, see kernels_numba). One more row measures it alternating with
+    every FK of the table (numpy, pytorch-kinematics, Pinocchio).
   * One thread everywhere: no numba parallelism, torch.set_num_threads(1) during the
     run (its previous value is in the metadata), and the numpy fast paths call no
     multithreaded BLAS (einsum and LAPACK on 6×6 only).
@@ -293,7 +294,7 @@ def batched_rows(rows: Rows, s: Setup) -> None:
         peers_fk["pytorch_kinematics_cpu"] = pk_fk
     t_fk, t_jac = paired(fk, peers_fk, s.budget.repeats), paired(jac, peers_jac, s.budget.repeats)
     notes = {
-        "numba": "compiled kernel, one thread, outputs into preallocated arrays",
+        "numba": "compiled kernel, one thread, outputs into preallocated arrays (prefetched for writing)",
         "numpy": "structure-of-arrays numpy, outputs into preallocated arrays",
         "pinocchio": "Python loop of pin.framesForwardKinematics (all frames)",
         "pytorch_kinematics_cpu": "chain.forward_kinematics(th), float64 batch tensor, torch 1 thread",
@@ -317,8 +318,8 @@ def batched_rows(rows: Rows, s: Setup) -> None:
         rows.info("fk_batch", "numba", "time per configuration, FK of every link, every pose returned, N = 10 000, "
                   "rounds alternating with every FK of this table", together["numba"] / N, "s",
                   f"{notes['numba']}; between its rounds run {', '.join(k for k in together if k != 'numba')}, "
-                  "whose memory traffic evicts its 14 MB output (memory-bound: writing it costs about as much "
-                  f"as the arithmetic); peer: {notes['pinocchio']}", "pinocchio", together["pinocchio"] / N)
+                  "whose memory traffic evicts its 14 MB output between rounds; "
+                  f"peer: {notes['pinocchio']}", "pinocchio", together["pinocchio"] / N)
     for path in ("numba", "numpy"):
         metric = f"time per configuration, Jacobian of {FRAME}, N = 10 000"
         if path not in jac:

@@ -181,6 +181,28 @@ def test_out_buffers_are_reused(path, request):
         fk(LAYOUT, random_q(7), out=out)
 
 
+def test_output_prefetch_changes_nothing(nb):
+    """prefetch_row only hints the cache: every value stays, the last rows (nothing ahead) included."""
+    from numba import njit
+    from reference_impl.fast import kernels_numba
+
+    @njit
+    def prefetch_every_row(out):
+        for n in range(out.shape[0]):
+            kernels_numba.prefetch_row(out, n)
+
+    for shape in [(1, 15, 3, 4), (kernels_numba.PREFETCH_AHEAD + 1, 6, 12), (37, 3)]:
+        out = np.random.default_rng(1).normal(size=shape)
+        before = out.copy()
+        prefetch_every_row(out)
+        np.testing.assert_array_equal(out, before)
+    n = kernels_numba.PREFETCH_AHEAD + 1  # one row with a prefetch ahead of it, the rest without
+    Q = random_q(n, seed=19)
+    np.testing.assert_allclose(nb.fk_batch(LAYOUT, Q)[0], recursive_poses(ROBOT, Q)[0], rtol=0, atol=TOL)
+    np.testing.assert_allclose(nb.jacobian_batch(LAYOUT, Q, "l_leg_end"), recursive_jacobians(ROBOT, Q, "l_leg_end"),
+                               rtol=0, atol=TOL)
+
+
 def test_selected_links_are_the_same_poses(nb):
     Q = random_q(300, seed=17)
     p_all, R_all = nb.fk_batch(LAYOUT, Q)

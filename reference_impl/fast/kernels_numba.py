@@ -15,6 +15,14 @@ timings motivated:
   ((k, u, v) cyclic, s = ±sin q with the axis sign): the product
   R_i (C0 + s C1 − c C2) without its structural zeros. Other joints use that
   product in full.
+* the batched kernels ask the cache for each output row PREFETCH_AHEAD configurations
+  before they write it (prefetch for write, no effect on any value): the output is
+  far larger than the cache and is cold whenever anything else ran in between
+  (Pinocchio's loop, in the paired timing), and without the prefetch each write miss
+  stalls the arithmetic (batched FK, OP3, 10 000 configurations, alternating with
+  Pinocchio's loop: 0.32-0.33 of Pinocchio's time without, 0.22-0.25 with; the
+  batched Jacobian 0.24 without, 0.17-0.19 with; distances of 1 to 64 rows measured
+  alike within the noise).
 * float64 throughout, fastmath off (no reassociation, no contraction into FMA),
   so results stay within rounding of the recursive reference (tests: ≤ 1e-12).
 * the closed form and the rotation log are not rewritten: analytic_batch.leg_branch
@@ -33,8 +41,9 @@ import math
 import time
 
 import numpy as np
-from numba import njit
-from numba.extending import overload, register_jitable
+from llvmlite import ir
+from numba import njit, types
+from numba.extending import intrinsic, overload, register_jitable
 
 from . import analytic_batch, lm_batch
 from .layout import PRISMATIC, REVOLUTE, Layout
@@ -104,6 +113,40 @@ def sincos(x):
     if abs(x) <= SINCOS_LIMIT:
         return _sincos_reduced(x)
     return math.sin(x), math.cos(x)
+
+
+# -- prefetching the output rows -------------------------------------------------------------
+PREFETCH_AHEAD = 4  # configurations between an output row's prefetch and its writes
+_FLOATS_PER_LINE = 8  # float64 in a 64-byte cache line
+
+
+@intrinsic
+def _prefetch_for_write(typingctx, array, offset):
+    """Hint the cache to fetch, for writing, the line holding array.flat[offset] of a
+    C-contiguous array (llvm.prefetch with rw = 1, high locality): never faults, never
+    changes a value."""
+    if not (isinstance(array, types.Array) and array.layout == "C" and isinstance(offset, types.Integer)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        data = context.make_array(signature.args[0])(context, builder, args[0]).data
+        byte_pointer, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+        prefetch = builder.module.declare_intrinsic(
+            "llvm.prefetch", fnty=ir.FunctionType(ir.VoidType(), [byte_pointer, i32, i32, i32]))
+        address = builder.bitcast(builder.gep(data, [args[1]]), byte_pointer)
+        builder.call(prefetch, [address, ir.Constant(i32, 1), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+
+    return types.void(array, offset), codegen
+
+
+@njit(**INLINE)
+def prefetch_row(out, n):
+    """Prefetch for write every line of out[n + PREFETCH_AHEAD] (first axis: configurations)."""
+    m = n + PREFETCH_AHEAD
+    if m < out.shape[0]:
+        per_row = out.size // out.shape[0]
+        for offset in range(m * per_row, (m + 1) * per_row, _FLOATS_PER_LINE):
+            _prefetch_for_write(out, offset)
 
 
 # -- the chain rule for one configuration ------------------------------------------------------
@@ -224,6 +267,7 @@ def _fk_batch(Q, T, links, parent, column, joint, aligned, sign, b, C0, C1, C2, 
         n1 = min(Q.shape[0], n0 + BLOCK)
         _block_sincos(Q, n0, n1, SC)
         for n in range(n0, n1):
+            prefetch_row(T, n)
             chain_poses(n - n0, SC, n, T, links, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
 
 
@@ -236,6 +280,7 @@ def _fk_batch_select(Q, T, chain, keep, parent, column, joint, aligned, sign, b,
         n1 = min(Q.shape[0], n0 + BLOCK)
         _block_sincos(Q, n0, n1, SC)
         for n in range(n0, n1):
+            prefetch_row(T, n)
             chain_poses(n - n0, SC, 0, S, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
             for f in range(keep.shape[0]):
                 for r in range(3):
@@ -251,6 +296,7 @@ def _jacobian_batch(Q, J, chain, route, target, parent, column, joint, aligned, 
         n1 = min(Q.shape[0], n0 + BLOCK)
         _block_sincos(Q, n0, n1, SC)
         for n in range(n0, n1):
+            prefetch_row(J, n)
             chain_poses(n - n0, SC, 0, T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
             jacobian_columns(n, J, 0, T, target, route, column, joint, axis)
 
