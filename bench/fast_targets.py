@@ -26,9 +26,8 @@ Measurement (the same for every row):
   * One thread everywhere: no numba parallelism, torch.set_num_threads(1) during the
     run (its previous value is in the metadata), and the numpy fast paths call no
     multithreaded BLAS (einsum and LAPACK on 6×6 only).
-  * Batched FK is reported twice: every link's pose written out (14 MB per call,
-    whose memory traffic costs about as much as the arithmetic when the buffer is
-    not in cache) and the same computation with only the two sole poses written out.
+  * Batched FK is reported twice: every link's pose written out (the 14 MB above)
+    and the same computation with only the two sole poses written out.
   * Outputs of batched calls go into preallocated arrays (like Pinocchio's Data);
     single calls write into a buffer, which Pinocchio's computeFrameJacobian does not
     (it returns a new array): both are in the notes.

@@ -485,6 +485,7 @@ def leg_ik_batch(g: analytic_batch.LegConstants, targets) -> analytic_batch.Fast
 
 # -- Levenberg-Marquardt -----------------------------------------------------------------------
 _rotation_log = njit(**INLINE)(lm_batch.rotation_log)
+_faded_bias = njit(**INLINE)(lm_batch.ik.faded_bias)
 
 
 @njit(**INLINE)
@@ -607,7 +608,7 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, ma
                     for c in range(6):
                         W[r, c] = W_E[r, c] * (sw[r] * sw[c])
             energy = _normal_equations(J, e, W, We, WJ, H, g, route, column)
-            bias = w_bar * min(1.0, math.sqrt(energy) / bias_fade) if bias_fade > 0.0 else w_bar  # ik.faded_bias
+            bias = _faded_bias(w_bar, energy, bias_fade)
             for m in range(k):
                 if not interior:
                     H[m, m] += energy + w_bar
@@ -653,8 +654,9 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
     error_norm = np.full(n, np.nan)
     c = lm_batch.ik.LM_INTERIOR
     interior = limits == "interior"
-    mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link) if interior else (0.0, 0.0, 0.0)
+    mu0 = mu_min = bias_fade = 0.0  # unused by limits="check"
     if interior:
+        mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link)
         Q = lm_batch.interior_start(layout, plan, Q)
     _lm_batch(T, Q, converged, iterations, error_norm, W, w, float(tol), int(max_iter), interior, mu0, mu_min,
               bias_fade, c.rot0, c.rot_growth, c.mu_decay, c.energy, c.boundary, plan.lower, plan.upper, plan.chain,
