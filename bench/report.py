@@ -4,7 +4,7 @@ Sections: machine and versions; conformance (vs the reference, and the
 pairwise position matrix); timing (single calls, batched per-config times,
 plot); IK (one table per robot / tolerance profile / workload, plot); the
 sections of EXTRA_SECTIONS (the lecture's); known library issues (derived
-from the data, plus the curated KNOWN_ISSUES).
+from the data, plus bench/adapters/known_issues.toml).
 A missing CSV gives a line saying which step produces it.
 """
 
@@ -18,34 +18,9 @@ import numpy as np
 import pandas as pd
 
 from . import plots
+from .adapters import known_issues
 from .results import atomic_write_bytes, atomic_write_text, read_metadata, read_table
 
-# Curated issues (from the suite's own investigations, see shared/GUIDE.md); the
-# data-derived ones are added by derived_issues().
-KNOWN_ISSUES = (
-    ("placo / pin", "placo 0.10.2 requires pin 3.8.0; a newer pin breaks placo's import (boost mismatch)."),
-    ("placo", "RobotWrapper loads visual/collision meshes and fails when they are missing: it is given a "
-              "mesh-free URDF. One solve() is one QP step: the adapter loops to convergence."),
-    ("pytorch_kinematics", "URDF offsets are stored in float32 even after .to(float64): FK differs from "
-                           "float64 models by ~1e-9 m, so the strict profile (1e-9 m) is out of its reach."),
-    ("pytorch_kinematics", "IK default tolerances (1e-3 m, 1e-2 rad) are loose: the adapter passes the "
-                           "profile's tolerances; it prints 'Unknown tag' warnings for some URDF tags."),
-    ("pytorch_kinematics", "PseudoInverseIK.solve accepts one start per problem (initial configurations "
-                           "(M, retries, dof)), but the constructor rejects retry_configs of that shape (it "
-                           "checks shape[1] == dof): the adapter sets solver.initial_config after building it. "
-                           "In a batch the loop runs until every problem stops, so an unconverged target can "
-                           "end elsewhere than when solved alone (same flags on 100 random-start targets, q "
-                           "within 9e-3 rad)."),
-    ("pinocchio", "No IK solver: the adapter runs the CLIK loop of its documentation, which ignores joint "
-                  "limits. getFrameId of an unknown name returns nframes silently (the adapter checks)."),
-    ("pinocchio", "With a fixed base the root link's inertia sits on the universe joint, which "
-                  "computeTotalMass / centerOfMass ignore (OP3: the 1.349 kg body_link is missing); the "
-                  "adapter evaluates mass and COM on a free-flyer model at the identity pose."),
-    ("ROBOTIS C++ kinematics", "Its closed-form leg IK misses its own forward kinematics by 1.0e-4 m (it "
-                               "leaves out the sole's 0.1 mm x offset) and returns ok with NaN angles for "
-                               "the 8 unreachable targets of the recorded 200; its knee origin is 0.1 mm off "
-                               "the URDF's (tests/test_robotis_cpp.py)."),
-)
 MISSING = "—"
 # Sections other modules contribute: "module:function(out_dir) -> markdown", imported lazily
 # (a module not written yet is left out). One line per section.
@@ -328,8 +303,8 @@ def issues_section(issues: list[tuple[str, str]]) -> str:
     lines = ["## Known library issues", "", "From this run's data (limit violations counted on reachable and "
              "near-singular targets only):", ""]
     lines += [f"- **{who}**: {what}" for who, what in issues] or ["- none found"]
-    lines += ["", "Curated (setup findings, see `bench/report.py` KNOWN_ISSUES):", ""]
-    lines += [f"- **{who}**: {what}" for who, what in KNOWN_ISSUES]
+    lines += ["", "Found while writing the adapters (`bench/adapters/known_issues.toml`):", ""]
+    lines += [f"- **{who}**: {what}" for who, what in known_issues()]
     return "\n".join(lines + [""])
 
 

@@ -12,6 +12,9 @@ library in __init__ and raises AdapterUnavailable ("not installed: <lib>",
 
 from __future__ import annotations
 
+import tomllib
+from pathlib import Path
+
 from .base import (Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings,
                    NotSupported)
 from .pinocchio_adapter import PinocchioAdapter
@@ -50,6 +53,15 @@ def make_adapter(name: str, spec, **options) -> Adapter:
     return cls(spec, **options)
 
 
+KNOWN_ISSUES_FILE = Path(__file__).with_name("known_issues.toml")
+
+
+def known_issues() -> list[tuple[str, str]]:
+    """(library, finding) pairs of known_issues.toml, in file order."""
+    with KNOWN_ISSUES_FILE.open("rb") as f:
+        return [(row["library"], row["text"]) for row in tomllib.load(f).get("issue", [])]
+
+
 def unavailable_adapters() -> dict[str, str]:
     """{name: reason} for the registered adapters that cannot run here."""
     reasons = {name: cls.unavailable_reason() for name, cls in ADAPTERS.items()}
@@ -69,5 +81,5 @@ def available_adapters() -> list[str]:
 
 __all__ = [
     "ADAPTERS", "Adapter", "AdapterUnavailable", "Capabilities", "IKOutcome", "IKSettings",
-    "NotSupported", "available_adapters", "make_adapter", "unavailable_adapters",
+    "NotSupported", "available_adapters", "known_issues", "make_adapter", "unavailable_adapters",
 ]
