@@ -49,6 +49,9 @@ class IKSettings:
     rotation_tol: float = 1e-10  # radians
     max_iter: int = 100
     time_limit: float = 1.0  # seconds per solve
+    # False for a leg of fewer than 6 joints: the target is the frame's position only,
+    # the rotation is neither a task nor checked (rotation_tol is then unused)
+    orientation: bool = True
 
 
 @dataclass(frozen=True)
