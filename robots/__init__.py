@@ -1,6 +1,10 @@
-"""Robot descriptions (URDF/xacro) and what the benchmark needs to know about them."""
-from .registry import (ROBOTS_DIR, RobotSpec, expand_xacro, get_robot_spec,
-                       regenerate_urdfs, robot_names)
+"""Robot descriptions (URDF/xacro) and what the benchmark needs to know about them:
+registered robots (robots/<name>/robot.toml), a user's file, or an example-robot-data
+robot, all through one discovery path (robots.discover) into a RobotSpec."""
+from .discover import DiscoveryError, discover
+from .registry import (ROBOTS_DIR, example_robot_data_names, expand_xacro, get_robot_spec, register,
+                       regenerate_urdfs, resolve_robot, robot_names)
+from .spec import SIDES, RobotSpec
 
-__all__ = ["ROBOTS_DIR", "RobotSpec", "expand_xacro", "get_robot_spec",
-           "regenerate_urdfs", "robot_names"]
+__all__ = ["DiscoveryError", "ROBOTS_DIR", "RobotSpec", "SIDES", "discover", "example_robot_data_names",
+           "expand_xacro", "get_robot_spec", "register", "regenerate_urdfs", "resolve_robot", "robot_names"]

@@ -1,111 +1,143 @@
-"""Robot descriptions by name: which URDF, which links are the base and the feet,
-which joints make each leg, and a nominal (knees bent, soles flat) posture.
+"""Robots by name or path: every robot goes through robots.discover.
 
-    from robots import get_robot_spec
-    spec = get_robot_spec("op3")
-    spec.urdf, spec.base_link, spec.feet["left"], spec.leg_joints["right"]
+    from robots import resolve_robot, get_robot_spec
+    spec = resolve_robot("op3")                      # a registered robot (robots/<name>/robot.toml)
+    spec = resolve_robot("path/to/my_robot.urdf")    # a user's file (.urdf or .xacro)
+    spec = resolve_robot("talos")                    # a robot of the example-robot-data package
+    get_robot_spec(spec.name) is spec                # any robot resolved before, by name
 
-Regenerate the committed URDFs from their xacro sources with
+A registered robot is a folder of robots/ with a robot.toml (its description
+file and the facts discovery should not guess). Regenerate the committed URDFs
+from their xacro sources with
     python -c "import robots; robots.regenerate_urdfs()"
 """
 from __future__ import annotations
 
 import math
+import tomllib
 import xml.dom.minidom
-from dataclasses import dataclass
+from functools import lru_cache
 from pathlib import Path
-from types import MappingProxyType
-from typing import Mapping
+
+from .discover import DiscoveryError, discover
+from .spec import RobotSpec
 
 ROBOTS_DIR = Path(__file__).resolve().parent
-SIDES = ("left", "right")
-LEG_JOINT_SUFFIXES = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ank_pitch", "ank_roll")
+EXAMPLE_ROBOT_DATA = ROBOTS_DIR / "example_robot_data.toml"
+DESCRIPTION_SUFFIXES = (".urdf", ".xacro")
 
-
-@dataclass(frozen=True)
-class RobotSpec:
-    """What the benchmark needs to know about one robot (read-only)."""
-
-    name: str
-    description: str
-    urdf: Path                      # expanded URDF, the file every library loads
-    xacro: Path | None              # its xacro source, or None
-    base_link: str                  # root link; world = this link's frame
-    feet: Mapping[str, str]         # side -> sole frame (a link name)
-    leg_joints: Mapping[str, tuple[str, ...]]  # side -> joints hip_yaw ... ank_roll
-    nominal_posture: Mapping[str, float]       # joint -> angle [rad]; missing joints are 0
-
-    @property
-    def joint_names(self) -> tuple[str, ...]:
-        """All leg joints, right leg then left (the column order of the ROBOTIS C++ data)."""
-        return self.leg_joints["right"] + self.leg_joints["left"]
-
-
-def _legs(prefix_left: str, prefix_right: str) -> Mapping[str, tuple[str, ...]]:
-    return MappingProxyType({
-        side: tuple(f"{prefix}{j}" for j in LEG_JOINT_SUFFIXES)
-        for side, prefix in (("left", prefix_left), ("right", prefix_right))
-    })
-
-
-def _op3_nominal(a: float = 0.3) -> Mapping[str, float]:
-    # Bend each leg by hip pitch -a, knee +2a, ankle pitch -a about body +y; the
-    # three rotations cancel, so the sole stays parallel to the body. The joint
-    # angles carry each side's axis sign: left hip_pitch/knee axis +y, ank_pitch -y;
-    # right hip_pitch/knee -y, ank_pitch +y. Left knee > 0 and right knee < 0 when bent.
-    q = {f"{s}_{j}": 0.0 for s in "lr" for j in LEG_JOINT_SUFFIXES}
-    q.update(l_hip_pitch=-a, l_knee=2 * a, l_ank_pitch=a,
-             r_hip_pitch=a, r_knee=-2 * a, r_ank_pitch=-a)
-    return MappingProxyType(q)
-
-
-def _textbook_nominal() -> Mapping[str, float]:
-    # The start pose of the lecture's Newton-vs-LM figure: all pitch axes are +y.
-    q = {f"{s}_{j}": 0.0 for s in "lr" for j in LEG_JOINT_SUFFIXES}
-    for s in "lr":
-        q.update({f"{s}_hip_pitch": math.radians(-25.0), f"{s}_knee": math.radians(50.0),
-                  f"{s}_ank_pitch": math.radians(-25.0)})
-    return MappingProxyType(q)
-
-
-_SPECS: dict[str, RobotSpec] = {
-    spec.name: spec
-    for spec in (
-        RobotSpec(
-            name="op3",
-            description="ROBOTIS OP3 legs (2 x 6 DOF), upstream URDF geometry, C++ limits",
-            urdf=ROBOTS_DIR / "op3" / "op3_legs.urdf",
-            xacro=ROBOTS_DIR / "op3" / "op3_legs.urdf.xacro",
-            base_link="body_link",
-            feet=MappingProxyType({"left": "l_leg_end", "right": "r_leg_end"}),
-            leg_joints=_legs("l_", "r_"),
-            nominal_posture=_op3_nominal(),
-        ),
-        RobotSpec(
-            name="textbook_biped",
-            description="Kajita's chapter-2 biped: 0.3 m thigh and shank, intersecting hip/ankle axes",
-            urdf=ROBOTS_DIR / "textbook_biped" / "textbook_biped.urdf",
-            xacro=ROBOTS_DIR / "textbook_biped" / "textbook_biped.urdf.xacro",
-            base_link="BODY",
-            feet=MappingProxyType({"left": "l_foot", "right": "r_foot"}),
-            leg_joints=_legs("l_", "r_"),
-            nominal_posture=_textbook_nominal(),
-        ),
-    )
-}
+_RESOLVED: dict[str, RobotSpec] = {}  # every spec resolved in this process, by name
 
 
 def robot_names() -> tuple[str, ...]:
-    """Names accepted by get_robot_spec, sorted."""
-    return tuple(sorted(_SPECS))
+    """Names of the registered robots (folders of robots/ with a robot.toml), sorted."""
+    return tuple(sorted(p.parent.name for p in ROBOTS_DIR.glob("*/robot.toml")))
+
+
+@lru_cache(maxsize=None)
+def example_robot_data_names() -> tuple[str, ...]:
+    """Names accepted for robots of the example-robot-data package (listed in its table)."""
+    with EXAMPLE_ROBOT_DATA.open("rb") as f:
+        return tuple(sorted(tomllib.load(f)["robots"]))
+
+
+def example_robot_data_dir() -> Path | None:
+    """The robots/ folder of the installed example-robot-data package, or None."""
+    from importlib.metadata import PackageNotFoundError, distribution
+
+    try:
+        dist = distribution("example-robot-data")
+    except PackageNotFoundError:
+        return None
+    marker = next((f for f in dist.files or () if "share/example-robot-data/robots/" in str(f)), None)
+    if marker is None:
+        return None
+    path = Path(str(dist.locate_file(marker)))
+    while path.name != "robots":
+        path = path.parent
+    return path
+
+
+def _example_robot_data_file(name: str) -> Path | None:
+    """The URDF of example-robot-data robot `name`, or None when it is not one."""
+    with EXAMPLE_ROBOT_DATA.open("rb") as f:
+        table = tomllib.load(f)["robots"]
+    root = example_robot_data_dir()
+    if root is None:
+        if name in table:
+            raise ValueError(f"robot {name!r} comes from the example-robot-data package, which is not installed "
+                             "(pip install example-robot-data)")
+        return None
+    if name in table:
+        return root / table[name]
+    for folder in (root / f"{name}_description", root / f"{name}_data"):
+        files = sorted(folder.rglob("*.urdf")) if folder.is_dir() else []
+        if len(files) == 1:
+            return files[0]
+        if files:
+            raise ValueError(f"example-robot-data package {folder.name} has {len(files)} URDFs; pass one as a "
+                             f"path: {', '.join(str(f) for f in files)}")
+    return None
+
+
+def _registered(name: str, base=None, feet=None) -> RobotSpec:
+    folder = ROBOTS_DIR / name
+    with (folder / "robot.toml").open("rb") as f:
+        entry = tomllib.load(f)
+    bend = entry.get("nominal_bend")
+    if "nominal_bend_deg" in entry:
+        bend = math.radians(entry["nominal_bend_deg"])
+    xacro = folder / entry["xacro"] if entry.get("xacro") else None
+    return discover(folder / entry["urdf"], name=name, description=entry.get("description", ""), base=base,
+                    feet=feet, nominal_bend=bend, nominal_posture=entry.get("nominal_posture"), xacro=xacro)
+
+
+def resolve_robot(robot: str | Path, base: str | None = None, feet: tuple[str, str] | None = None) -> RobotSpec:
+    """The RobotSpec of a registered name, a .urdf/.xacro path or an example-robot-data name.
+
+    base and feet override discovery (see robots.discover). ValueError (a
+    DiscoveryError for an ambiguous robot) names the problem and what settles it.
+    """
+    text = str(robot)
+    if text in robot_names():
+        spec = _registered(text, base, feet)
+    elif Path(text).suffix in DESCRIPTION_SUFFIXES or Path(text).exists():
+        path = Path(text)
+        if not path.is_file():
+            raise ValueError(f"robot file {text!r} does not exist")
+        spec = discover(path, base=base, feet=feet)
+        if spec.name in robot_names():
+            raise ValueError(f"robot file {text!r}: its name {spec.name!r} is a registered robot's; rename the file")
+    elif (path := _example_robot_data_file(text)) is not None:
+        spec = discover(path, name=text, description=f"example-robot-data {text} ({path.name})", base=base,
+                        feet=feet)
+    else:
+        raise ValueError(f"unknown robot {text!r}: not a registered robot ({', '.join(robot_names())}), "
+                         f"not an example-robot-data robot ({', '.join(example_robot_data_names())}) "
+                         "and not a .urdf/.xacro file")
+    known = _RESOLVED.get(spec.name)
+    if known is not None and known.source != spec.source:
+        raise ValueError(f"two robots are named {spec.name!r}: {known.source} and {spec.source}; rename one file")
+    _RESOLVED[spec.name] = spec
+    return spec
+
+
+def register(spec: RobotSpec) -> RobotSpec:
+    """Make a spec built elsewhere (e.g. from a results file's metadata) known by its name."""
+    _RESOLVED[spec.name] = spec
+    return spec
 
 
 def get_robot_spec(name: str) -> RobotSpec:
-    """The spec of robot `name`; ValueError naming the known robots otherwise."""
-    try:
-        return _SPECS[name]
-    except (KeyError, TypeError):
-        raise ValueError(f"unknown robot {name!r}; known robots: {', '.join(robot_names())}") from None
+    """The spec of a robot resolved before in this process, or of a registered or
+    example-robot-data robot by name; ValueError naming the known robots otherwise."""
+    if isinstance(name, RobotSpec):
+        return name
+    if name in _RESOLVED:
+        return _RESOLVED[name]
+    if not isinstance(name, str) or Path(name).suffix in DESCRIPTION_SUFFIXES:
+        raise ValueError(f"unknown robot {name!r}; known robots: {', '.join(robot_names())}")
+    return resolve_robot(name)
 
 
 def expand_xacro(path: str | Path) -> str:
@@ -136,8 +168,13 @@ def expand_xacro(path: str | Path) -> str:
 def regenerate_urdfs() -> list[Path]:
     """Rewrite every registered URDF that has a xacro source; returns the paths written."""
     written = []
-    for spec in _SPECS.values():
+    for name in robot_names():
+        spec = get_robot_spec(name)
         if spec.xacro is not None:
-            spec.urdf.write_text(expand_xacro(spec.xacro), encoding="utf-8")
-            written.append(spec.urdf)
+            spec.source.write_text(expand_xacro(spec.xacro), encoding="utf-8")
+            written.append(spec.source)
     return written
+
+
+__all__ = ["DiscoveryError", "ROBOTS_DIR", "RobotSpec", "example_robot_data_names", "expand_xacro",
+           "get_robot_spec", "register", "regenerate_urdfs", "resolve_robot", "robot_names"]

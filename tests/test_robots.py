@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from robots import expand_xacro, get_robot_spec, robot_names
-from robots.registry import LEG_JOINT_SUFFIXES
+from robots.spec import ROLES
 
 SPECS = [get_robot_spec(n) for n in robot_names()]
 SPEC_IDS = [s.name for s in SPECS]
@@ -99,7 +99,8 @@ def test_op3_spec_fields():
     assert OP3.name == "op3" and OP3.base_link == "body_link"
     assert OP3.urdf.name == "op3_legs.urdf" and OP3.xacro.name == "op3_legs.urdf.xacro"
     assert dict(OP3.feet) == {"left": "l_leg_end", "right": "r_leg_end"}
-    assert OP3.leg_joints["left"] == tuple(f"l_{j}" for j in LEG_JOINT_SUFFIXES)
+    assert OP3.leg_joints["left"] == tuple(f"l_{j}" for j in ROLES)
+    assert dict(OP3.leg_roles["left"]) == {role: f"l_{role}" for role in ROLES}
     assert OP3.joint_names == OP3.leg_joints["right"] + OP3.leg_joints["left"]
 
 
@@ -180,7 +181,7 @@ def test_textbook_biped_is_kajitas():
     for side, y in (("r", -0.1), ("l", 0.1)):
         offsets = {"hip_yaw": (0, y, 0), "hip_roll": (0, 0, 0), "hip_pitch": (0, 0, 0),
                    "knee": (0, 0, -0.3), "ank_pitch": (0, 0, -0.3), "ank_roll": (0, 0, 0)}
-        for suffix in LEG_JOINT_SUFFIXES:
+        for suffix in ROLES:
             joint = urdf["joints"][f"{side}_{suffix}"]
             assert joint["axis"] == axes[suffix] and joint["xyz"] == offsets[suffix]
         assert urdf["joints"][f"{side}_foot_joint"]["xyz"] == (0, 0, 0)

@@ -20,7 +20,8 @@ import pandas as pd
 
 from reference_impl import Robot, load_robot
 from robots import get_robot_spec
-from robots.registry import LEG_JOINT_SUFFIXES, RobotSpec
+from robots import RobotSpec
+from robots.spec import ROLES as LEG_JOINT_SUFFIXES
 
 from ..results import run_metadata, write_table
 from ..workloads import HIP_PITCH, KNEE, ANK_PITCH, nominal_configuration, world_axis

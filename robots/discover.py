@@ -1,0 +1,285 @@
+"""Find a humanoid's base, feet, legs, knees and a nominal posture from its description.
+
+    spec = discover("path/to/robot.urdf")            # or .xacro
+    spec = discover(path, feet=("l_sole", "r_sole"))  # when the feet cannot be told apart
+    print(spec.summary())
+
+Rules, all at the zero posture clipped into the joint limits, in the base frame:
+- feet: the links within FOOT_BAND of the robot's height above its lowest link,
+  grouped by rigid body (the same movable joints on the route from the base); a
+  body whose joints extend another's (toes on a foot) is part of that foot. There
+  must be exactly two such bodies; each one's foot frame is its lowest link (a
+  name with "sole", then "foot", breaks a tie). Left is the one of larger y.
+- legs: the movable joints on the route to each foot that the other foot's route
+  does not share (a waist joint above both legs belongs to neither).
+- knee: the leg joint after the first farthest from both the hip and the foot
+  (at least KNEE_MIN_SHARE of the leg length from each), whose axis is across the
+  hip-to-foot line.
+- nominal posture: the zero posture clipped into the limits, each leg bent at the
+  knee by the sagittal rule of the lecture (hip pitch -a, knee +2a, ankle pitch -a
+  about +y, so the sole stays parallel to the base) with the pitch joints next to
+  the knee (a leg without an ankle pitch bends hip and knee only); a is NOMINAL_BEND
+  unless given, tried with both signs, halved until the bend is within limits.
+Anything ambiguous stops with a DiscoveryError naming the candidates and the flag
+that settles it.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from reference_impl.robot import Robot
+from reference_impl.urdf import parse_urdf, read_description
+
+from .clean import CleanDescription
+from .spec import ROLES, SIDES, RobotSpec
+
+FOOT_BAND = 0.1  # feet lie within this fraction of the robot's height above its lowest link
+TIE = 1e-4  # m: links this close in height are equally low
+NOMINAL_BEND = 0.3  # rad: a of the nominal posture's knee bend
+MIN_LEG_JOINTS = 3  # a position target needs three joints
+PITCH_ALIGNMENT = 0.99  # |axis . y| of a pitch joint
+KNEE_ACROSS = 0.3  # |axis . (foot - hip)/|foot - hip|| of a knee axis at most
+KNEE_MIN_SHARE = 0.2  # the knee lies at least this fraction of the leg length from hip and foot
+
+
+class DiscoveryError(ValueError):
+    """The robot's legs cannot be found without a hint; the message says which flag gives it."""
+
+
+def cache_dir() -> Path:
+    """Where clean URDF copies are written (HUMANOID_BENCH_CACHE, else the temp folder)."""
+    return Path(os.environ.get("HUMANOID_BENCH_CACHE") or Path(tempfile.gettempdir()) / "humanoid-bench-robots")
+
+
+def discover(source: str | Path, name: str | None = None, description: str = "", base: str | None = None,
+             feet: tuple[str, str] | None = None, nominal_bend: float | None = None,
+             nominal_posture: dict[str, float] | None = None, xacro: Path | None = None) -> RobotSpec:
+    """The RobotSpec of the description at source (see the module docstring for the rules).
+
+    base, feet (left, right) and nominal_bend override what discovery would choose;
+    nominal_posture sets joints of the nominal posture by hand (the rest as found).
+    """
+    source = Path(source).resolve()
+    original = read_description(source)
+    cleaned = CleanDescription(original, str(source), base=base)
+    text = cleaned.text()
+    name = name or source.name.split(".")[0]
+    urdf = source if source.suffix == ".urdf" and not cleaned.notes else _write_clean_copy(name, text)
+    robot_name, links = parse_urdf(text, str(source))
+    robot = Robot(links, name=robot_name, source=str(urdf))
+    q0 = zero_posture(robot)
+    robot.forward_kinematics(q0)
+    notes = list(cleaned.notes)
+    feet = _check_feet(robot, feet, source) if feet else _find_feet(robot, source, notes)
+    legs = _leg_joints(robot, feet, source)
+    for side, joints in legs.items():
+        frozen = sorted(set(cleaned.mimic_frozen) & set(_route_joint_names(robot, feet[side], movable=False)))
+        if frozen:
+            raise DiscoveryError(f"{source}: mimic joint(s) {', '.join(frozen)} on the {side} leg: "
+                                 "legs with mimic joints are not supported")
+    knees = {side: find_knee(robot, legs[side], feet[side]) for side in SIDES}
+    roles = {side: leg_roles(robot, legs[side], knees[side]) for side in SIDES}
+    posture = {j: float(v) for j, v in zip(robot.joint_names, q0)}
+    for side in SIDES:
+        bend = _bend(robot, q0, legs[side], knees[side], NOMINAL_BEND if nominal_bend is None else nominal_bend)
+        if knees[side] and not bend:
+            notes.append(f"{side} knee '{knees[side]}' cannot bend within its limits: nominal leg not bent")
+        posture.update(bend)
+    for joint, angle in (nominal_posture or {}).items():
+        robot.joint_index(joint)  # validates the name
+        posture[joint] = float(angle)
+    overrides = {k: v for k, v in (("base", base), ("feet", list(feet) if feet else None),
+                                   ("nominal_bend", nominal_bend)) if v is not None}
+    return RobotSpec(name=name, description=description or f"{robot_name or name} ({source.name})",
+                     source=source, urdf=urdf, base_link=robot.root_link, feet=feet, leg_joints=legs,
+                     knee_joints=knees, leg_roles=roles, nominal_posture=posture, notes=tuple(notes), xacro=xacro,
+                     overrides=overrides)
+
+
+def _write_clean_copy(name: str, text: str) -> Path:
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+    path = cache_dir() / f"{name}-{digest}.urdf"
+    if not path.is_file():
+        path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        tmp.write_text(text, encoding="utf-8")
+        tmp.replace(path)
+    return path
+
+
+def zero_posture(robot: Robot) -> np.ndarray:
+    """Every joint at 0, or at the middle of its range where 0 lies outside it."""
+    lower, upper = robot.joint_limits
+    middle = np.where(np.isfinite(lower) & np.isfinite(upper), (lower + upper) / 2, 0.0)
+    return np.where((lower <= 0) & (upper >= 0), 0.0, middle)
+
+
+def _route_joint_names(robot: Robot, link: str, movable: bool = True) -> list[str]:
+    return [robot.links[j].joint_name for j in robot.route(link)
+            if robot.links[j].joint_name and (robot.links[j].is_movable or not movable)]
+
+
+def _find_feet(robot: Robot, source: Path, notes: list[str]) -> dict[str, str]:
+    z = np.array([link.p[2] for link in robot.links])
+    height = float(z.max() - z.min())
+    if height < TIE:
+        raise DiscoveryError(f"{source}: every link lies at one height: no legs to find; "
+                             "name the soles with --feet LEFT RIGHT")
+    bodies: dict[frozenset, list[int]] = {}
+    for i, link in enumerate(robot.links):
+        joints = frozenset(_route_joint_names(robot, link.name))
+        if joints and z[i] <= z.min() + FOOT_BAND * height:
+            bodies.setdefault(joints, []).append(i)
+    # toes (or any body below a foot) belong to the foot they hang from
+    feet = [b for b in bodies if not any(other < b for other in bodies)]
+    members = {b: sorted(i for other in bodies if b <= other for i in bodies[other]) for b in feet}
+    candidates = [_lowest(robot, members[b], z) for b in feet]
+    names = ", ".join(f"'{robot.links[i].name}' (z {z[i]:.3f} m)" for i in candidates)
+    if len(candidates) < 2:
+        moving = sorted((i for i, l in enumerate(robot.links) if _route_joint_names(robot, l.name)), key=lambda i: z[i])
+        names = ", ".join(f"'{robot.links[i].name}' (z {z[i]:.3f} m)" for i in moving[:3]) or "none"
+        raise DiscoveryError(f"{source}: found no two legs: one limb or none reaches down to the robot's lowest "
+                             f"level (the lowest moving links: {names}). "
+                             "A humanoid needs two legs; if this robot has them, name its soles with "
+                             "--feet LEFT RIGHT")
+    if len(candidates) > 2:
+        raise DiscoveryError(f"{source}: found {len(candidates)} candidate feet: {names}. "
+                             "Choose the two soles with --feet LEFT RIGHT")
+    left, right = _left_right(robot, candidates, names, source, notes)
+    for i in candidates:
+        ties = [j for j in members[_body(robot, i, feet)] if abs(z[j] - z[i]) < TIE and j != i]
+        if ties:
+            notes.append(f"foot '{robot.links[i].name}' chosen among equally low "
+                         f"{', '.join(robot.links[j].name for j in ties)} (by name, then tree order)")
+    return {"left": robot.links[left].name, "right": robot.links[right].name}
+
+
+def _left_right(robot: Robot, pair: list[int], names: str, source: Path, notes: list[str]) -> tuple[int, int]:
+    """(left, right) of two feet: by name where the names differ first in an l/r letter
+    (l_foot/r_foot, LLEG/RLEG, left_sole/right_sole, FL_FOOT/FR_FOOT), else by y (left: +y)."""
+    a, b = (robot.links[i].name.lower() for i in pair)
+    first = next(((x, y) for x, y in zip(a, b) if x != y), None)
+    by_y = tuple(sorted(pair, key=lambda i: robot.links[i].p[1], reverse=True))
+    if first in (("l", "r"), ("r", "l")):
+        by_name = tuple(pair) if first == ("l", "r") else tuple(reversed(pair))
+        if by_name != by_y:
+            notes.append(f"left/right taken from the names '{robot.links[by_name[0]].name}', "
+                         f"'{robot.links[by_name[1]].name}' (the base frame's +y points to the right foot)")
+        return by_name
+    if abs(robot.links[by_y[0]].p[1] - robot.links[by_y[1]].p[1]) < TIE:
+        raise DiscoveryError(f"{source}: the feet {names} lie at the same y and their names do not say left "
+                             "or right: give --feet LEFT RIGHT")
+    return by_y
+
+
+def _body(robot: Robot, i: int, feet) -> frozenset:
+    joints = frozenset(_route_joint_names(robot, robot.links[i].name))
+    return next(b for b in feet if b <= joints)
+
+
+def _lowest(robot: Robot, indices: list[int], z: np.ndarray) -> int:
+    low = min(z[i] for i in indices)
+    tied = [i for i in indices if z[i] - low < TIE]
+
+    def preference(i):
+        name = robot.links[i].name.lower()
+        return (0 if "sole" in name else 1 if "foot" in name else 2, i)
+
+    return min(tied, key=preference)
+
+
+def _check_feet(robot: Robot, feet, source: Path) -> dict[str, str]:
+    left, right = feet
+    for link in (left, right):
+        if link not in {l.name for l in robot.links}:
+            raise DiscoveryError(f"{source}: --feet: no link {link!r}")
+    if left == right:
+        raise DiscoveryError(f"{source}: --feet: left and right are the same link {left!r}")
+    return {"left": left, "right": right}
+
+
+def _leg_joints(robot: Robot, feet: dict[str, str], source: Path) -> dict[str, tuple[str, ...]]:
+    routes = {side: _route_joint_names(robot, feet[side]) for side in SIDES}
+    legs = {}
+    for side, other in zip(SIDES, reversed(SIDES)):
+        legs[side] = tuple(j for j in routes[side] if j not in routes[other])
+        if len(legs[side]) < MIN_LEG_JOINTS:
+            raise DiscoveryError(f"{source}: the {side} foot '{feet[side]}' is moved by "
+                                 f"{len(legs[side])} joint(s) of its own ({', '.join(legs[side]) or 'none'}); "
+                                 f"a leg needs at least {MIN_LEG_JOINTS}. Check --feet")
+    return legs
+
+
+def _joint_frame(robot: Robot, joint: str):
+    link = next(l for l in robot.links if l.joint_name == joint)
+    return link.p.copy(), link.R @ link.a
+
+
+def find_knee(robot: Robot, joints: tuple[str, ...], foot: str) -> str | None:
+    """The knee of a leg (robot FK done): see the module docstring; None when no joint qualifies."""
+    hip = _joint_frame(robot, joints[0])[0]
+    end = robot.link(foot).p
+    length = np.linalg.norm(end - hip)
+    if length < TIE:
+        return None
+    along = (end - hip) / length
+    best, best_share = None, KNEE_MIN_SHARE * length
+    for joint in joints[1:]:
+        p, a = _joint_frame(robot, joint)
+        share = min(np.linalg.norm(p - hip), np.linalg.norm(end - p))
+        if abs(a @ along) <= KNEE_ACROSS and share > best_share:
+            best, best_share = joint, share
+    return best
+
+
+def axis_name(axis: np.ndarray) -> str | None:
+    """'x', 'y' or 'z' when a world axis is that base axis (either sign, |cos| > PITCH_ALIGNMENT)."""
+    return next((n for n, c in zip("xyz", np.abs(axis)) if c > PITCH_ALIGNMENT), None)
+
+
+def leg_roles(robot: Robot, joints: tuple[str, ...], knee: str | None) -> dict[str, str]:
+    """The lecture's names of a leg's joints, by their axes at the zero posture (FK done):
+    before the knee the first z (hip_yaw), the first x (hip_roll) and the last y (hip_pitch);
+    after it the first y (ank_pitch) and the first x (ank_roll). Roles a leg lacks are left out
+    (no knee: no roles at all)."""
+    if knee is None:
+        return {}
+    k = joints.index(knee)
+    axes = [axis_name(_joint_frame(robot, j)[1]) for j in joints]
+    before = list(zip(joints[:k], axes[:k]))
+    after = list(zip(joints[k + 1:], axes[k + 1:]))
+    roles = {"knee": knee}
+    for role, side, axis, pick in (("hip_yaw", before, "z", 0), ("hip_roll", before, "x", 0),
+                                   ("hip_pitch", before, "y", -1), ("ank_pitch", after, "y", 0),
+                                   ("ank_roll", after, "x", 0)):
+        found = [j for j, a in side if a == axis]
+        if found:
+            roles[role] = found[pick]
+    return {role: roles[role] for role in ROLES if role in roles}
+
+
+def _bend(robot: Robot, q0: np.ndarray, joints: tuple[str, ...], knee: str | None, a: float) -> dict[str, float]:
+    """Joint angles of the sagittal knee bend (empty when the leg has no pitch joints round a pitch knee)."""
+    if knee is None:
+        return {}
+    pitch = [j for j in joints if abs(_joint_frame(robot, j)[1][1]) > PITCH_ALIGNMENT]
+    if knee not in pitch:
+        return {}
+    k = pitch.index(knee)
+    if k == 0:
+        return {}
+    trio = pitch[k - 1:k + 2]  # hip pitch, knee and (where the leg has one) ankle pitch
+    signs = [np.sign(_joint_frame(robot, j)[1][1]) for j in trio]
+    lower, upper = robot.joint_limits
+    for size in a * 0.5 ** np.arange(6):
+        for bend in (size, -size):  # a knee whose limits bend it the other way (base x pointing back)
+            angles = {j: float(q0[robot.joint_index(j)] + s * v)
+                      for j, s, v in zip(trio, signs, (-bend, 2 * bend, -bend))}
+            if all(lower[robot.joint_index(j)] <= v <= upper[robot.joint_index(j)] for j, v in angles.items()):
+                return angles
+    return {}
