@@ -391,6 +391,8 @@ def single_call_rows(rows: Rows, s: Setup) -> None:
 # -- closed-form IK ------------------------------------------------------------------------------------
 def analytic_rows(rows: Rows, s: Setup) -> None:
     from reference_impl import analytic
+
+    from .robot_models import closed_form_leg
     from reference_impl.batch import rotation_angle_batch
 
     paths = {"numpy": s.fast.analytic_batch.leg_ik_batch}
@@ -402,7 +404,7 @@ def analytic_rows(rows: Rows, s: Setup) -> None:
     solves = {}
     for path, solve in paths.items():
         solves[path] = lambda solve=solve: [solve(constants[foot], T[idx]) for foot, _, idx in feet]
-    geo = {foot: analytic.leg_geometry(ROBOT, side) for foot, side, _ in feet}
+    geo = {foot: closed_form_leg(ROBOT, side) for foot, side, _ in feet}
     solves["reference_impl.analytic"] = lambda: [analytic.leg_ik_batch(geo[foot], T[idx], verify=False)
                                                  for foot, _, idx in feet]
     t = interleaved(solves, max(3, s.budget.repeats // 3))

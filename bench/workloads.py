@@ -38,6 +38,8 @@ import numpy as np
 from reference_impl import Robot, load_robot, singularity
 from robots import get_robot_spec
 
+from .robot_models import reference_robot
+
 # Leg joints by role, in robots.registry's leg order hip_yaw ... ank_roll.
 HIP_YAW, HIP_ROLL, HIP_PITCH, KNEE, ANK_PITCH, ANK_ROLL = range(6)
 SIDES = ("left", "right")
@@ -120,12 +122,6 @@ class Workload:
 
 
 # -- shared helpers ---------------------------------------------------------------------
-
-
-@lru_cache(maxsize=None)
-def reference_robot(robot: str) -> Robot:
-    """The reference robot of a registered robot name (cached; used for FK only)."""
-    return load_robot(get_robot_spec(robot).urdf)
 
 
 def rng_for(seed: int, *keys: str) -> np.random.Generator:

@@ -1,8 +1,9 @@
 """Closed-form inverse kinematics of a 6-DOF humanoid leg (Kajita's IK_leg, made exact).
 
-    from reference_impl.analytic import op3_leg_ik, op3_leg_ik_batch, textbook_leg_ik
-    res = op3_leg_ik("left", target)           # IKResult; target: sole pose in body_link
-    out = op3_leg_ik_batch("left", targets)    # targets (N, 4, 4) -> out.q (N, 6), out.success
+    from reference_impl.analytic import LegGeometry, leg_ik, leg_ik_batch
+    geo = LegGeometry.from_robot(robot, "l_leg_end")   # ValueError if the leg is not of this form
+    res = leg_ik(geo, target)                  # IKResult; target: sole pose in the root frame
+    out = leg_ik_batch(geo, targets)           # targets (N, 4, 4) -> out.q (N, 6), out.success
 
 The leg is hip yaw (z), hip roll (x), hip pitch (y), knee (y), ankle pitch (y), ankle
 roll (x); each model axis is ± that axis and the angles carry the model's signs.
@@ -53,7 +54,6 @@ outside the limits give success False with a message.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import lru_cache
 from typing import NamedTuple
 
 import numpy as np
@@ -61,7 +61,7 @@ import numpy as np
 from .batch import rotation_angle_batch
 from .ik import as_pose, as_poses
 from .ik_result import IKResult
-from .robot import Robot, load_robot
+from .robot import Robot
 
 AXES = ("z", "x", "y", "y", "y", "x")  # hip yaw, roll, pitch, knee, ankle pitch, ankle roll
 _UNIT = {"x": np.array([1.0, 0.0, 0.0]), "y": np.array([0.0, 1.0, 0.0]), "z": np.array([0.0, 0.0, 1.0])}
@@ -344,47 +344,3 @@ def _message(geo: LegGeometry, out: LegIKBatch, q: np.ndarray, tol: float) -> st
         return (f"closed form inexact: position error {out.position_error[0]:.3g} m, "
                 f"rotation error {out.rotation_error[0]:.3g} rad > tol {tol:g}")
     return f"closed form, branch {int(out.branch[0])}"
-
-
-# -- the project's robots ---------------------------------------------------------------------
-SIDES = ("left", "right")
-
-
-@lru_cache(maxsize=None)
-def _registered_robot(name: str) -> Robot:
-    from robots import get_robot_spec
-
-    return load_robot(get_robot_spec(name).urdf)
-
-
-@lru_cache(maxsize=None)
-def leg_geometry(robot_name: str, side: str) -> LegGeometry:
-    """The cached LegGeometry of a registered robot's leg (side "left" or "right")."""
-    from robots import get_robot_spec
-
-    if side not in SIDES:
-        raise ValueError(f"side must be 'left' or 'right', got {side!r}")
-    spec = get_robot_spec(robot_name)
-    return LegGeometry.from_robot(_registered_robot(robot_name), spec.feet[side], spec.leg_joints[side])
-
-
-def op3_leg_ik(side: str, target, tol: float = 1e-10) -> IKResult:
-    """Six joint angles of the OP3 leg whose sole frame (l_leg_end / r_leg_end) reaches
-    target (4×4 in body_link), exact on robots/op3/op3_legs.urdf (see module docstring)."""
-    return leg_ik(leg_geometry("op3", side), target, tol)
-
-
-def op3_leg_ik_batch(side: str, targets, verify: bool = True, tol: float = 1e-10) -> LegIKBatch:
-    """op3_leg_ik for targets (N, 4, 4): LegIKBatch (q (N, 6), success (N,), ...)."""
-    return leg_ik_batch(leg_geometry("op3", side), targets, verify, tol)
-
-
-def textbook_leg_ik(side: str, target, tol: float = 1e-10) -> IKResult:
-    """Kajita's IK_leg on the textbook biped (hip axes meeting, thigh = shank = 0.3 m):
-    foot-frame pose target (4×4) in the BODY frame → IKResult."""
-    return leg_ik(leg_geometry("textbook_biped", side), target, tol)
-
-
-def textbook_leg_ik_batch(side: str, targets, verify: bool = True, tol: float = 1e-10) -> LegIKBatch:
-    """textbook_leg_ik for targets (N, 4, 4)."""
-    return leg_ik_batch(leg_geometry("textbook_biped", side), targets, verify, tol)

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from reference_impl import load_robot
+from bench.robot_models import closed_form_leg
+from closed_form import op3_batch, op3_single, textbook_batch, textbook_single
 from reference_impl.analytic import (
-    LegGeometry, leg_geometry, leg_ik, leg_ik_batch, op3_leg_ik, op3_leg_ik_batch,
-    textbook_leg_ik, textbook_leg_ik_batch,
+    LegGeometry, leg_ik, leg_ik_batch,
 )
 from reference_impl.batch import rotation_angle_batch
 from robots import get_robot_spec
@@ -46,7 +47,7 @@ def sole_errors(robot, name, side, q_leg, T):
 @pytest.mark.parametrize("side", SIDES)
 def test_round_trip_10000_configurations(robots, name, side):
     q_true, T = leg_targets(robots[name], name, side, 10_000, seed=2024)
-    out = leg_ik_batch(leg_geometry(name, side), T)
+    out = leg_ik_batch(closed_form_leg(name, side), T)
     position, rotation = sole_errors(robots[name], name, side, out.q, T)
     print(f"\n{name} {side}: round trip max {position.max():.2e} m, {rotation.max():.2e} rad; "
           f"branches used {np.bincount(out.branch, minlength=8).tolist()}")
@@ -65,7 +66,7 @@ def test_op3_branches_in_use():
     backwards to −0.1π): branch 1 where branch 0 leaves the limits."""
     robot = load_robot(get_robot_spec("op3").urdf)
     _, T = leg_targets(robot, "op3", "left", 2000, seed=1)
-    out = op3_leg_ik_batch("left", T)
+    out = op3_batch("left", T)
     assert set(out.branch.tolist()) == {0, 1}
     assert (out.q[out.branch == 1, 3] < 0).all() and (out.q[out.branch == 0, 3] >= 0).all()
 
@@ -74,7 +75,7 @@ def test_op3_branches_in_use():
 def test_every_branch_reaches_the_target(robots, name):
     """All 8 solutions (in limits or not) are exact wherever they exist."""
     _, T = leg_targets(robots[name], name, "right", 500, seed=8)
-    out = leg_ik_batch(leg_geometry(name, "right"), T)
+    out = leg_ik_batch(closed_form_leg(name, "right"), T)
     found = 0
     for b in range(8):
         exists = np.isfinite(out.solutions[:, b]).all(1)
@@ -122,7 +123,7 @@ def test_textbook_equals_kajita_ik_leg(robots, side):
     robot = robots["textbook_biped"]
     _, T = leg_targets(robot, "textbook_biped", side, 1000, seed=4)
     hip = np.array([0.0, 0.1 if side == "left" else -0.1, 0.0])
-    out = textbook_leg_ik_batch(side, T)
+    out = textbook_batch(side, T)
     kajita = kajita_ik_leg(T, hip)
     position, rotation = sole_errors(robot, "textbook_biped", side, kajita, T)
     # His formula is exact too, up to the digits asin(A sin(π − q₅)/C) loses near a
@@ -142,7 +143,7 @@ def test_unreachable_targets_fail_cleanly():
     robot.forward_kinematics(dict(get_robot_spec("op3").nominal_posture))
     far = robot.transform("l_leg_end")
     far[2, 3] -= 0.1  # 0.1 m below the nominal sole: beyond thigh + shank
-    res = op3_leg_ik("left", far)
+    res = op3_single("left", far)
     assert not res.success and not res.converged
     assert "out of reach" in res.message
     assert np.isfinite(list(res.q.values())).all()  # Kajita's clipped answer, straight knee
@@ -151,7 +152,7 @@ def test_unreachable_targets_fail_cleanly():
     biped = load_robot(get_robot_spec("textbook_biped").urdf)
     far = biped.transform("r_foot")
     far[0, 3] += 0.5
-    res = textbook_leg_ik("right", far)
+    res = textbook_single("right", far)
     assert not res.success and "out of reach" in res.message
 
 
@@ -161,7 +162,7 @@ def test_knee_limit_violation_fails_with_a_message():
     robot.forward_kinematics(dict(get_robot_spec("op3").nominal_posture))
     high = robot.transform("r_leg_end")
     high[2, 3] += 0.17
-    res = op3_leg_ik("right", high)
+    res = op3_single("right", high)
     assert res.converged and not res.within_limits and not res.success
     assert res.position_error <= 1e-10  # reachable, just not within the limits
     assert "r_knee" in res.message and "limits" in res.message
@@ -171,9 +172,9 @@ def test_knee_limit_violation_fails_with_a_message():
 def test_scalar_equals_batch():
     robot = load_robot(get_robot_spec("op3").urdf)
     _, T = leg_targets(robot, "op3", "right", 30, seed=11)
-    out = op3_leg_ik_batch("right", T)
+    out = op3_batch("right", T)
     for n, target in enumerate(T):
-        res = op3_leg_ik("right", target)
+        res = op3_single("right", target)
         assert res.success and res.method == "analytic" and res.iterations == 0
         np.testing.assert_array_equal(list(res.q.values()), out.q[n])
         assert list(res.q) == list(get_robot_spec("op3").leg_joints["right"])
@@ -181,7 +182,7 @@ def test_scalar_equals_batch():
 
 
 def test_op3_geometry_is_read_from_the_model():
-    left, right = leg_geometry("op3", "left"), leg_geometry("op3", "right")
+    left, right = closed_form_leg("op3", "left"), closed_form_leg("op3", "right")
     assert left.hip_offset == pytest.approx(0.0001, abs=1e-15)  # -0.024 + 0.0241
     np.testing.assert_allclose(left.thigh, [0.0, -0.11015], atol=0)
     np.testing.assert_allclose(left.shank, [0.0, -0.11], atol=0)
@@ -224,16 +225,16 @@ def test_geometry_without_a_closed_form_is_refused(link, b, match):
 ])
 def test_bad_targets(target, match):
     with pytest.raises(ValueError, match=match):
-        op3_leg_ik("left", target)
+        op3_single("left", target)
 
 
 def test_bad_batch_and_side():
     targets = np.tile(np.eye(4), (3, 1, 1))
     targets[2, 0, 3] = np.inf
     with pytest.raises(ValueError, match=r"targets\[2\] has a non-finite entry"):
-        op3_leg_ik_batch("left", targets)
+        op3_batch("left", targets)
     with pytest.raises(ValueError, match="shape"):
-        op3_leg_ik_batch("left", np.eye(4))
-    with pytest.raises(ValueError, match="side must be 'left' or 'right'"):
-        op3_leg_ik("middle", np.eye(4))
-    assert leg_ik(leg_geometry("op3", "left"), np.eye(4)).success is False
+        op3_batch("left", np.eye(4))
+    with pytest.raises(ValueError, match="side must be one of"):
+        op3_single("middle", np.eye(4))
+    assert leg_ik(closed_form_leg("op3", "left"), np.eye(4)).success is False

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from reference_impl import IKResult, load_robot, solve_ik
-from reference_impl.analytic import op3_leg_ik_batch
+from closed_form import op3_batch
 from reference_impl.ik import KAJITA_LINK, LM_KAPPA, dls_damping, lm_weights
 from robots import get_robot_spec
 
@@ -83,7 +83,7 @@ def test_numerical_answers_are_closed_form_branches(solved, targets):
     for method, results in solved.items():
         same_branch = both = 0
         for side, index in by_side.items():
-            closed = op3_leg_ik_batch(side, np.array([targets[n][1] for n in index]))
+            closed = op3_batch(side, np.array([targets[n][1] for n in index]))
             assert closed.success.all() and closed.position_error.max() <= 1e-10
             for k, n in enumerate(index):
                 if not results[n].success:
@@ -348,7 +348,7 @@ def test_peers_agree_with_the_reference(op3, sample, solve, fk_tol, at_least):
     """Each peer solves the same targets from the nominal posture; where it converges its
     pose equals the reference solution's FK, and our FK at its angles equals its FK."""
     nominal = {j: OP3.nominal_posture[j] for j in OP3.leg_joints["left"]}
-    reference = op3_leg_ik_batch("left", sample)
+    reference = op3_batch("left", sample)
     assert reference.success.all()
     answers = solve(sample, nominal)
     converged = [n for n, (ok, _, _) in enumerate(answers) if ok]

@@ -15,7 +15,8 @@ import numpy as np
 import pytest
 
 from reference_impl import load_robot
-from reference_impl.analytic import LegGeometry, leg_ik_batch, op3_leg_ik_batch
+from closed_form import op3_batch
+from reference_impl.analytic import LegGeometry, leg_ik_batch
 from reference_impl.batch import rotation_angle_batch
 from reference_impl.rotation import rpy_to_matrix
 from robots import get_robot_spec
@@ -118,7 +119,7 @@ def test_closed_form_against_cpp(ours, cpp_model, ik_cases, side):
     T, cpp_ok, q_cpp, q_made = by_side(ik_cases, side)
     assert cpp_ok.all()  # the C++ says ok everywhere, NaN included
     ok = np.isfinite(q_cpp).all(1)
-    out = op3_leg_ik_batch(side, T)
+    out = op3_batch(side, T)
     assert (out.success == ok).all()  # we fail exactly the unreachable ones
     geo_cpp = LegGeometry.from_robot(cpp_model, OP3.feet[side], OP3.leg_joints[side])
     exact = leg_ik_batch(geo_cpp, T[ok])
@@ -149,6 +150,6 @@ def test_unreachable_cases_fail_where_cpp_returns_nan(ik_cases):
         T, _, q_cpp, _ = by_side(ik_cases, side)
         nan = ~np.isfinite(q_cpp).all(1)
         assert nan.sum() == 4
-        out = op3_leg_ik_batch(side, T[nan])
+        out = op3_batch(side, T[nan])
         assert not out.success.any() and not out.reachable.any()
         assert np.isfinite(out.q).all()

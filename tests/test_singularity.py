@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from reference_impl import load_robot
-from reference_impl.analytic import leg_geometry
+from bench.robot_models import closed_form_leg
 from reference_impl.singularity import (
     FAMILIES, classify_leg_posture, leg_posture_distances, lu_pivots, measures,
 )
@@ -67,7 +67,7 @@ def family_postures(name, side):
     under the yaw axis (L1 sin θ1 + L2 sin(θ1+θ2) = d). Hip-roll/ankle-roll: the ankle
     at hip height in the sagittal plane (L1 cos θ1 + L2 cos(θ1+θ2) = 0), foot level.
     """
-    geo = leg_geometry(name, side)
+    geo = closed_form_leg(name, side)
     L1, L2, d = np.linalg.norm(geo.thigh), np.linalg.norm(geo.shank), geo.hip_offset
     knee = 0.6
     a, b = L1 + L2 * np.cos(knee), L2 * np.sin(knee)

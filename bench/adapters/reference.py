@@ -15,9 +15,9 @@ IK methods:
     (the result reports within_limits; capabilities.ik_joint_limits=False).
     The loop is reference_impl's: the time limit is passed only if solve_ik
     accepts a `time_limit` argument, otherwise max_iter alone bounds it.
-  * "analytic": the closed form of the lecture for a leg (reference_impl.analytic,
-    op3_leg_ik / textbook_leg_ik(side, target, tol)); offered only for robots
-    that have one and only for their foot frames (spec.feet). No iteration
+  * "analytic": the closed form of the lecture for a leg (reference_impl.analytic.leg_ik
+    on bench.robot_models.closed_form_leg); offered only for robots whose legs have
+    Kajita's structure and only for their foot frames (spec.feet). No iteration
     (iterations 0); its success flag includes an FK check of the solution at
     tol = min(position_tol, rotation_tol); for an unreachable target it fails
     (q is then whatever the closed form answers).
@@ -30,24 +30,13 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from reference_impl.analytic import leg_ik
+
+from ..robot_models import closed_form_leg, closed_form_unavailable
 from ._common import as_configuration, as_pose, check_method, frame_list, scatter_columns, unknown_frame
 from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
 
 ITERATIVE_METHODS = ("newton", "lm", "dls")
-# robot name -> function in reference_impl.analytic: f(side, target) -> IKResult
-ANALYTIC_SOLVERS = {"op3": "op3_leg_ik", "textbook_biped": "textbook_leg_ik"}
-
-
-def analytic_solver(spec, batched: bool = False):
-    """The closed-form leg IK of spec's robot (or its _batch variant), None if there is none."""
-    name = ANALYTIC_SOLVERS.get(spec.name)
-    if name is None:
-        return None
-    try:
-        from reference_impl import analytic
-    except ImportError:
-        return None
-    return getattr(analytic, name + ("_batch" if batched else ""), None)
 
 
 def side_of(spec, frame: str) -> str:
@@ -81,7 +70,7 @@ class ReferenceAdapter(Adapter):
 
         self.robot = load_robot(spec.urdf)
         self.joint_names = list(self.robot.joint_names)
-        if analytic_solver(spec) is None:
+        if closed_form_unavailable(spec.name):
             self.ik_methods = ITERATIVE_METHODS
 
     # -- kinematics ---------------------------------------------------------------------
@@ -119,7 +108,7 @@ class ReferenceAdapter(Adapter):
         q0 = as_configuration(q0, len(self.joint_names))
         if method == "analytic":
             tol = min(settings.position_tol, settings.rotation_tol)
-            result = analytic_solver(self.spec)(side_of(self.spec, frame), target, tol=tol)
+            result = leg_ik(closed_form_leg(self.spec.name, side_of(self.spec, frame)), target, tol=tol)
             settings_used = f"closed form (no iteration), its FK check at tol {tol:g}"
         else:
             result, settings_used = self._solve_iterative(target, frame, q0, settings, method)

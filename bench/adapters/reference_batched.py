@@ -21,7 +21,10 @@ import numpy as np
 
 from ._common import as_batch, as_pose, as_poses, as_starts, check_method, frame_list, scatter_columns
 from .base import AdapterUnavailable, Capabilities, IKOutcome, IKSettings, NotSupported
-from .reference import ReferenceAdapter, analytic_solver, side_of
+from reference_impl.analytic import leg_ik_batch
+
+from ..robot_models import closed_form_leg, closed_form_unavailable
+from .reference import ReferenceAdapter, side_of
 
 
 class ReferenceBatchedAdapter(ReferenceAdapter):
@@ -48,7 +51,7 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
         if reason:
             raise AdapterUnavailable(reason)
         super().__init__(spec)
-        self.ik_methods = ("analytic",) if analytic_solver(spec, batched=True) else ()
+        self.ik_methods = () if closed_form_unavailable(spec.name) else ("analytic",)
         self._link_index = {name: i for i, name in enumerate(self.robot.link_names)}
 
     # -- kinematics ---------------------------------------------------------------------
@@ -87,7 +90,7 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
         starts = as_starts(q0, len(targets), len(self.joint_names))
         side = side_of(self.spec, frame)
         tol = min(settings.position_tol, settings.rotation_tol)
-        out = analytic_solver(self.spec, batched=True)(side, targets, verify=True, tol=tol)
+        out = leg_ik_batch(closed_form_leg(self.spec.name, side), targets, verify=True, tol=tol)
         leg = [self.joint_names.index(j) for j in self.spec.leg_joints[side]]
         Q = np.array(starts)
         Q[:, leg] = out.q

@@ -126,13 +126,15 @@ def analytic_sweep(sweep: Sweep) -> list[dict]:
     """The closed form per target (no warm start): the lecture's dotted line. Out of reach,
     reference_impl.analytic says so (success False) and returns its fallback answer, recorded as is
     (the summary's note says which: NaN, or Kajita's clipped straight leg)."""
-    from ..adapters.reference import analytic_solver
+    from reference_impl.analytic import leg_ik
 
-    solver, leg, rows = analytic_solver(sweep.leg.spec), sweep.leg, []
+    from ..robot_models import closed_form_leg
+
+    leg, rows = sweep.leg, []
     for i, target in enumerate(sweep.targets):
         q = sweep.q_start.copy()
         try:
-            res = solver(leg.side, target)
+            res = leg_ik(closed_form_leg(leg.spec.name, leg.side), target)
             for joint, angle in res.q.items():
                 q[leg.robot.joint_index(joint)] = angle
             iterations, converged, message = res.iterations, res.success, res.message

@@ -1,0 +1,53 @@
+"""The models the benchmark builds from a RobotSpec, built once per process.
+
+    robot = reference_robot("op3")                 # reference_impl.Robot of the spec's clean URDF
+    geo = closed_form_leg("op3", "left")           # reference_impl.analytic.LegGeometry
+    why = closed_form_unavailable("g1")            # "" or "not applicable: <why>"
+
+The closed-form leg IK (Kajita's IK_leg, made exact in reference_impl.analytic)
+applies to a leg of Kajita's structure: six revolute joints hip yaw (z), roll (x),
+pitch (y), knee (y), ankle pitch (y), roll (x), hip axes meeting, ankle axes
+meeting, within reference_impl.analytic.STRUCTURE_TOL. It is detected by reading
+the leg (LegGeometry.from_robot); a leg of another structure gets the reason.
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+from reference_impl import Robot, load_robot
+from reference_impl.analytic import LegGeometry
+from robots import SIDES, get_robot_spec
+
+
+class ClosedFormNotApplicable(ValueError):
+    """The robot's leg is not of the structure the closed form assumes; str() is the table's status."""
+
+
+@lru_cache(maxsize=None)
+def reference_robot(robot: str) -> Robot:
+    """The reference Robot of a robot (by name; cached: use it for FK, not as a solver's state)."""
+    return load_robot(get_robot_spec(robot).urdf)
+
+
+@lru_cache(maxsize=None)
+def _closed_form(robot: str, side: str) -> LegGeometry | str:
+    spec = get_robot_spec(robot)
+    if side not in SIDES:
+        raise ValueError(f"side must be one of {SIDES}, got {side!r}")
+    try:
+        return LegGeometry.from_robot(load_robot(spec.urdf), spec.feet[side], spec.leg_joints[side])
+    except ValueError as exc:
+        return f"not applicable: {side} leg: {exc}"
+
+
+def closed_form_leg(robot: str, side: str) -> LegGeometry:
+    """The closed form's geometry of one leg; ClosedFormNotApplicable saying why when it has none."""
+    geo = _closed_form(robot, side)
+    if isinstance(geo, str):
+        raise ClosedFormNotApplicable(geo)
+    return geo
+
+
+def closed_form_unavailable(robot: str) -> str:
+    """"" when both legs of robot have the closed form's structure, else the first reason."""
+    return next((geo for geo in (_closed_form(robot, s) for s in SIDES) if isinstance(geo, str)), "")
