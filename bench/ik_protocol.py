@@ -6,7 +6,10 @@ qpbenchmark solves per profile) and judged independently:
 
 * success = the returned angles are finite, inside the joint limits (to
   `joint_limit_tol`), their reference-FK pose meets the profile's position
-  and rotation tolerances, and the solve took at most the time limit. The
+  and rotation tolerances, and the solve took at most the time limit. A foot
+  of a leg with fewer than 6 joints has position-only targets (target_kind
+  "position"): the rotation is neither handed to the library as a task
+  (IKSettings.orientation False) nor checked (its error is still recorded). The
   library's own flag is recorded beside it, never trusted.
 * a library that raises, returns NaN or a wrong shape, or takes longer than
   the time limit gives a failure row; the run goes on.
@@ -43,6 +46,8 @@ import numpy as np
 import pandas as pd
 
 from reference_impl.rotation import rotation_angle
+
+from robots import get_robot_spec
 
 from .adapters.base import AdapterUnavailable, IKSettings
 from .results import STATUS_OK, adapter_library_version, summary_frame, summary_row
@@ -96,11 +101,11 @@ RUN_COLUMNS = (
     "target_index", "frame", "seed", "workload_size", "position_tol", "rotation_tol",
     "time_limit", "success", "failure_kind", "failure", "returned", "library_success",
     "flag_correct", "position_error", "rotation_error", "limit_violation", "time_s",
-    "charged_time_s", "iterations", "measure", "batch_size", "message", "settings_used",
+    "charged_time_s", "iterations", "measure", "batch_size", "message", "settings_used", "target_kind",
 )  # fmt: skip
 RUN_TEXT_COLUMNS = (
     "library", "library_version", "robot", "method", "workload", "start_policy", "profile",
-    "frame", "failure_kind", "failure", "message", "settings_used",
+    "frame", "failure_kind", "failure", "message", "settings_used", "target_kind",
 )  # fmt: skip
 # One IK group: the key under which a resumed run reuses earlier rows.
 GROUP_KEY = ("library", "robot", "method", "workload", "start_policy", "profile", "seed",
@@ -113,8 +118,10 @@ Progress = Callable[[int, int, str], None]
 # -- judging ------------------------------------------------------------------------------
 
 
-def judge(robot, q, frame: str, target: np.ndarray, profile: ToleranceProfile, joint_limit_tol: float) -> dict:
-    """Independent check of returned angles q by the reference FK and the joint limits."""
+def judge(robot, q, frame: str, target: np.ndarray, profile: ToleranceProfile, joint_limit_tol: float,
+          orientation: bool = True) -> dict:
+    """Independent check of returned angles q by the reference FK and the joint limits
+    (the rotation only when orientation is True: a position-only target)."""
     q = np.asarray(q, dtype=float)
     if q.shape != (robot.dof,):
         return {"failure_kind": "bad_output", "failure": f"bad output: q has shape {q.shape}, expected ({robot.dof},)"}
@@ -130,7 +137,7 @@ def judge(robot, q, frame: str, target: np.ndarray, profile: ToleranceProfile, j
         name
         for name, error, tol in (
             ("position", position_error, profile.position_tol),
-            ("rotation", rotation_error, profile.rotation_tol),
+            ("rotation", rotation_error, profile.rotation_tol if orientation else np.inf),
         )
         if not error <= tol
     ]
@@ -238,7 +245,15 @@ def _new_row(workload: Workload, i: int, batch_size: int) -> dict:
     """The columns of target i's row that do not depend on the solve."""
     measure = float(workload.measure[i]) if workload.measure is not None else float("nan")
     return {"target_index": i, "frame": workload.frames[i], "returned": False, "library_success": False,
-            "iterations": -1, "measure": measure, "batch_size": batch_size}
+            "iterations": -1, "measure": measure, "batch_size": batch_size,
+            "target_kind": target_kind(workload.spec.robot, workload.frames[i])}
+
+
+def target_kind(robot: str, frame: str) -> str:
+    """"pose" for the foot of a leg of 6+ joints, "position" for a shorter leg's foot."""
+    spec = get_robot_spec(robot)
+    side = next((s for s, foot in spec.feet.items() if foot == frame), None)
+    return "pose" if side is None else spec.target_kind(side)
 
 
 def _skipped(row: dict, settings: IKProtocolSettings) -> dict:
@@ -266,15 +281,17 @@ def _judged(row: dict, outcome, error, elapsed: float, robot, target, profile, s
     except (AttributeError, TypeError, ValueError) as exc:
         row.update(failure_kind="bad_output", failure=f"bad output: {exc}"[:300])
         return row
-    row.update(judge(robot, q, row["frame"], target, profile, settings.joint_limit_tol))
+    row.update(judge(robot, q, row["frame"], target, profile, settings.joint_limit_tol,
+                     row["target_kind"] == "pose"))
     limit = settings.time_limit
     if elapsed > limit and row.get("failure_kind", "") in ("", "accuracy", "joint_limits"):
         row.update(failure_kind="time_limit", failure=f"time limit: took {elapsed:.3g} s > {limit:g} s")
     return row
 
 
-def _ik_settings(profile: ToleranceProfile, settings: IKProtocolSettings) -> IKSettings:
-    return IKSettings(profile.position_tol, profile.rotation_tol, settings.max_iter, settings.time_limit)
+def _ik_settings(profile: ToleranceProfile, settings: IKProtocolSettings, target_kind: str) -> IKSettings:
+    return IKSettings(profile.position_tol, profile.rotation_tol, settings.max_iter, settings.time_limit,
+                      orientation=target_kind == "pose")
 
 
 def _solve_row(runner: _LibraryRunner, method, robot, workload: Workload, i, q0, profile, settings) -> dict:
@@ -286,7 +303,7 @@ def _solve_row(runner: _LibraryRunner, method, robot, workload: Workload, i, q0,
     target = workload.targets[i]
     try:
         outcome, error, elapsed = runner.solve(target.copy(), row["frame"], q0.copy(),
-                                               _ik_settings(profile, settings), method)
+                                               _ik_settings(profile, settings, row["target_kind"]), method)
     except SolveHung:
         return _hung(row, settings.time_limit + settings.hang_grace_s)
     return _judged(row, outcome, error, elapsed, robot, target, profile, settings)
@@ -303,7 +320,8 @@ def _solve_batch_rows(runner: _LibraryRunner, method, robot, workload: Workload,
     targets = workload.targets[index]
     try:
         outcomes, error, elapsed = runner.solve_batch(targets.copy(), rows[0]["frame"], Q0[index].copy(),
-                                                      _ik_settings(profile, settings), method)
+                                                      _ik_settings(profile, settings, rows[0]["target_kind"]),
+                                                      method)
     except SolveHung:
         return [_hung(row, n * settings.time_limit + settings.hang_grace_s) for row in rows]
     if error is None and (not isinstance(outcomes, (list, tuple)) or len(outcomes) != n):
@@ -506,13 +524,14 @@ def summarize_runs(runs: pd.DataFrame, settings: IKProtocolSettings, status_rows
     sgm: dict[tuple, float] = {}
     for key, group in runs.groupby(by, sort=False, dropna=False):
         fields = dict(zip(by, key))
+        note = "position-only targets" if (group["target_kind"] == "position").all() else ""
         for metric, value, unit in _group_metrics(group, settings):
             status = STATUS_OK if np.isfinite(value) else "no data"
             rows.append(summary_row(library=fields["library"], library_version=fields["library_version"],
                                     robot=fields["robot"], operation="ik", method=fields["method"],
                                     setting=fields["profile"], workload=fields["workload"],
                                     start_policy=fields["start_policy"], metric=metric, value=value,
-                                    unit=unit, status=status))
+                                    unit=unit, status=status, note=note))
             if metric == "time_sgm":
                 sgm[key] = value
     for key, value in sgm.items():

@@ -9,7 +9,12 @@ Every family is built with the reference robot's forward kinematics:
     near_singular_knee      the same, with the knee within `max_angle_deg` of straight
     near_singular_yaw_roll  hip-yaw and ankle-roll axes within `max_angle_deg` of collinear
     near_singular_roll_roll hip-roll and ankle-roll axes within `max_angle_deg` of collinear
+    near_singular_sigma_min the postures of smallest σ_min of the foot Jacobian among random ones
     unreachable             foot targets farther from the hip than the leg can stretch
+
+The joints are found by their role in the leg (robots.discover's leg roles): a
+robot whose legs lack a family's roles (a 3-joint leg has no ankle roll) gets no
+such workload (`family_unavailable` says why; `generate` raises FamilyNotApplicable).
 
 "Within" is the distance of reference_impl.singularity.leg_posture_distances to
 the lecture's singular family (the knee angle; for the aligned axes max(angle,
@@ -40,9 +45,8 @@ from robots import get_robot_spec
 
 from .robot_models import reference_robot
 
-# Leg joints by role, in robots.registry's leg order hip_yaw ... ank_roll.
-HIP_YAW, HIP_ROLL, HIP_PITCH, KNEE, ANK_PITCH, ANK_ROLL = range(6)
 SIDES = ("left", "right")
+HIP_YAW, HIP_ROLL, HIP_PITCH, KNEE, ANK_PITCH, ANK_ROLL = range(6)  # TODO(lecture merge): roles by name
 
 CONFIG_FAMILIES = ("random_configs",)
 TARGET_FAMILIES = (
@@ -50,21 +54,30 @@ TARGET_FAMILIES = (
     "near_singular_knee",
     "near_singular_yaw_roll",
     "near_singular_roll_roll",
+    "near_singular_sigma_min",
     "unreachable",
 )
 FAMILIES = CONFIG_FAMILIES + TARGET_FAMILIES
 START_POLICIES = ("nominal", "random")
 
-# Axis pairs of the two alignment families (leg roles, see HIP_YAW ...).
+# Axis pairs of the two alignment families (leg roles of robots.spec.ROLES).
 ALIGNED_AXES = {
-    "near_singular_yaw_roll": (HIP_YAW, ANK_ROLL),
-    "near_singular_roll_roll": (HIP_ROLL, ANK_ROLL),
+    "near_singular_yaw_roll": ("hip_yaw", "ank_roll"),
+    "near_singular_roll_roll": ("hip_roll", "ank_roll"),
 }
+# The leg roles each near-singular family needs (a robot whose legs lack one: not applicable).
+FAMILY_ROLES = {"near_singular_knee": ("knee",), **ALIGNED_AXES, "near_singular_sigma_min": ()}
+# near_singular_sigma_min keeps the postures of smallest sigma_min among this many random ones per target.
+SIGMA_MIN_POOL = 20
 # Each near-singular family's name in reference_impl.singularity (leg_posture_distances' keys).
 SINGULAR_FAMILIES = dict(zip(("near_singular_knee", "near_singular_yaw_roll", "near_singular_roll_roll"),
                              singularity.FAMILIES))
 # Unreachable targets lie at this multiple of the reach bound from the hip.
 UNREACHABLE_FACTOR = (1.05, 1.5)
+
+
+class FamilyNotApplicable(ValueError):
+    """The robot's legs lack what a target family needs; str() starts "not applicable: "."""
 
 
 @dataclass(frozen=True)
@@ -136,8 +149,28 @@ def target_side(i: int) -> str:
 
 
 def leg_indices(robot: Robot, robot_name: str, side: str) -> list[int]:
-    """Positions in robot.joint_names of one leg's joints, hip_yaw ... ank_roll."""
+    """Positions in robot.joint_names of one leg's joints, hip to foot."""
     return [robot.joint_index(j) for j in get_robot_spec(robot_name).leg_joints[side]]
+
+
+def role_positions(robot_name: str, side: str, roles) -> tuple[int, ...]:
+    """Positions in the leg (spec.leg_joints[side]) of the joints playing roles (robots.spec.ROLES)."""
+    spec = get_robot_spec(robot_name)
+    return tuple(spec.leg_joints[side].index(spec.role_joint(side, role)) for role in roles)
+
+
+def family_unavailable(robot_name: str, family: str) -> str:
+    """"" when a target family can be generated for robot, else "not applicable: <why>"."""
+    spec = get_robot_spec(robot_name)
+    for side in SIDES:
+        missing = [role for role in FAMILY_ROLES.get(family, ()) if spec.role_joint(side, role) is None]
+        if missing:
+            return f"not applicable: the {side} leg has no {' / '.join(missing)} joint (robots.discover leg roles)"
+    if family == "near_singular_knee":
+        for side in SIDES:
+            if straight_knee_angle(robot_name, side) is None:
+                return f"not applicable: the {side} knee does not straighten the leg within its limits"
+    return ""
 
 
 def finite_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
@@ -231,7 +264,8 @@ def collinear_axes(robot: Robot, joints, Q: np.ndarray, roles, limits=None, tol:
                    accept: float = 1e-12, max_iter: int = 50) -> tuple[np.ndarray, np.ndarray]:
     """Make two joint axes of a leg collinear (the same line), for each start row of Q.
 
-    joints: the leg's six joints hip_yaw … ank_roll; roles = (i, j), e.g. (HIP_YAW, ANK_ROLL).
+    joints: the leg's joints, hip to foot; roles = (i, j): the positions in joints of the two
+    axes (role_positions(robot_name, side, ALIGNED_AXES[family])).
     Projected Gauss-Newton on line_residual over the joints between i and j: minimum-norm
     steps, each clipped to limits ((lower, upper), default finite_limits(robot)); a row stops
     once |r| < tol. Returns (Q', ok): the iterates (M, dof) and whether each row ended with
@@ -281,11 +315,11 @@ def collinear_configurations(robot: Robot, robot_name: str, side: str, roles, n:
 
 
 def reach_bound(robot: Robot, robot_name: str, side: str) -> tuple[np.ndarray, float]:
-    """(hip point, bound): the hip-yaw joint origin, which no leg joint moves, and
+    """(hip point, bound): the first leg joint's origin, which no leg joint moves, and
     the sum of the link offsets from it to the foot frame, which by the triangle
     inequality bounds the hip-to-foot distance in every configuration."""
     spec = get_robot_spec(robot_name)
-    hip_joint = spec.leg_joints[side][HIP_YAW]
+    hip_joint = spec.leg_joints[side][0]
     route = robot.route(spec.feet[side])
     hip_link = robot.link_index(_joint_link(robot, hip_joint))
     robot.forward_kinematics(np.zeros(robot.dof))
@@ -317,18 +351,75 @@ def _targets_of(robot: Robot, robot_name: str, Q: np.ndarray) -> tuple[tuple[str
     return frames, np.stack([frame_pose(robot, q, f) for q, f in zip(Q, frames)])
 
 
+@lru_cache(maxsize=None)
+def straight_knee_angle(robot_name: str, side: str, samples: int = 3601) -> float | None:
+    """The knee angle that straightens a leg (the other joints at 0): where the distance from
+    the joint before the knee to the joint after it (the foot, for a last-joint knee) is largest
+    over a whole turn, if that angle lies within the knee's limits (a knee that cannot
+    hyperextend is straight at a limit); None otherwise."""
+    spec = get_robot_spec(robot_name)
+    robot = reference_robot(robot_name)
+    joints = spec.leg_joints[side]
+    k = joints.index(spec.knee_joints[side])
+    links = _leg_links(robot, joints)
+    knee = robot.joint_index(joints[k])
+    end = links[k + 1] if k + 1 < len(joints) else robot.link_index(spec.feet[side])
+    lower, upper = robot.joint_limits
+    Q = np.zeros((samples, robot.dof))
+    Q[:, knee] = np.linspace(-np.pi, np.pi, samples)
+    T = robot.forward_kinematics_batch(Q)
+    reach = np.linalg.norm(T[:, end, :3, 3] - T[:, links[k - 1], :3, 3], axis=1)
+    i = int(np.argmax(reach))
+    step = 2 * np.pi / (samples - 1)
+    left, mid, right = reach[(i - 1) % samples], reach[i], reach[(i + 1) % samples]
+    curvature = left - 2 * mid + right
+    best = float(Q[i, knee] + (0.5 * step * (left - right) / curvature if curvature < 0 else 0.0))  # parabola's top
+    if not lower[knee] - step <= best <= upper[knee] + step:
+        return None
+    return float(np.clip(best, lower[knee], upper[knee]))
+
+
 def _near_straight_knee(robot, name, rng, spec) -> tuple[np.ndarray, np.ndarray]:
     """Random configurations with the target leg's knee angle uniform in ±max_angle
-    around straight (q_knee = 0 is the straight leg in the registered robots); the
-    measure is the family distance, the geometric knee bend |q_knee|."""
+    around straight (straight_knee_angle); the measure is the family distance, the
+    geometric knee bend."""
     lower, upper = finite_limits(robot)
     Q = random_configurations(robot, spec.size, rng)
     bound = np.radians(spec.max_angle_deg)
     measure = np.empty(spec.size)
+    robot_spec = get_robot_spec(name)
     for i, q in enumerate(Q):
-        k = leg_indices(robot, name, target_side(i))[KNEE]
-        q[k] = np.clip(rng.uniform(-bound, bound), lower[k], upper[k])
-        measure[i] = family_distance(robot, name, q, target_side(i), spec.family)
+        side = target_side(i)
+        k = robot.joint_index(robot_spec.knee_joints[side])
+        q[k] = np.clip(straight_knee_angle(name, side) + rng.uniform(-bound, bound), lower[k], upper[k])
+        measure[i] = family_distance(robot, name, q, side, spec.family)
+    return Q, measure
+
+
+def leg_sigma_min(robot: Robot, robot_name: str, side: str, Q: np.ndarray) -> np.ndarray:
+    """Smallest singular value of the foot Jacobian's leg columns at each row of Q
+    (6 rows for a leg of 6+ joints, the 3 linear rows for a position-only leg)."""
+    spec = get_robot_spec(robot_name)
+    route = robot.route_joints(spec.feet[side])
+    J = robot.jacobian_batch(Q, spec.feet[side])[:, :, [route.index(j) for j in spec.leg_joints[side]]]
+    if not spec.full_pose(side):
+        J = J[:, :3]
+    return np.linalg.svd(J, compute_uv=False)[:, -1]
+
+
+def _near_sigma_min(robot, name, rng, spec) -> tuple[np.ndarray, np.ndarray]:
+    """The postures of smallest σ_min: per target, the one of SIGMA_MIN_POOL random in-limit
+    configurations whose foot Jacobian has the smallest σ_min (leg_sigma_min, the measure).
+    No leg role is assumed: the robot's own geometry decides where its legs are singular."""
+    Q, measure = np.empty((spec.size, robot.dof)), np.empty(spec.size)
+    for first, side in enumerate(SIDES):
+        rows = np.arange(first, spec.size, len(SIDES))
+        if not len(rows):
+            continue
+        pool = random_configurations(robot, len(rows) * SIGMA_MIN_POOL, rng).reshape(len(rows), SIGMA_MIN_POOL, -1)
+        sigma = leg_sigma_min(robot, name, side, pool.reshape(-1, robot.dof)).reshape(len(rows), SIGMA_MIN_POOL)
+        pick = np.argmin(sigma, axis=1)
+        Q[rows], measure[rows] = pool[np.arange(len(rows)), pick], sigma[np.arange(len(rows)), pick]
     return Q, measure
 
 
@@ -337,11 +428,11 @@ def _near_aligned_axes(robot, name, rng, spec) -> tuple[np.ndarray, np.ndarray]:
     then perturbed: the joints between the two axes move by δ with Σ|δ_k| ≤ max_angle (clipped
     to the limits). Only rows whose family distance is ≤ max_angle are kept; the others are
     replaced by fresh ones. Returns Q and the family distance of each row."""
-    roles = ALIGNED_AXES[spec.family]
     lower, upper = finite_limits(robot)
     bound = np.radians(spec.max_angle_deg)
     Q, measure = np.empty((spec.size, robot.dof)), np.empty(spec.size)
     for first, side in enumerate(SIDES):
+        roles = role_positions(name, side, ALIGNED_AXES[spec.family])
         rows = np.arange(first, spec.size, len(SIDES))  # target_side(i) == side
         cols = [leg_indices(robot, name, side)[k] for k in range(roles[0] + 1, roles[1])]
         kept_q, kept_d = [], []
@@ -349,7 +440,10 @@ def _near_aligned_axes(robot, name, rng, spec) -> tuple[np.ndarray, np.ndarray]:
             need = len(rows) - len(kept_q)
             if need <= 0:
                 break
-            batch = collinear_configurations(robot, name, side, roles, need, rng)
+            try:
+                batch = collinear_configurations(robot, name, side, roles, need, rng)
+            except RuntimeError as exc:
+                raise FamilyNotApplicable(f"{spec.name}: not applicable: {exc}") from None
             direction = rng.normal(size=(len(batch), len(cols)))
             delta = direction / np.abs(direction).sum(axis=1, keepdims=True) * bound * rng.uniform(size=(len(batch), 1))
             batch[:, cols] = np.clip(batch[:, cols] + delta, lower[cols], upper[cols])
@@ -403,8 +497,13 @@ def generate(spec: WorkloadSpec) -> Workload:
     if spec.family == "reachable":
         Q, measure, measure_name = random_configurations(robot, spec.size, rng), None, ""
     else:
-        near = _near_straight_knee if spec.family == "near_singular_knee" else _near_aligned_axes
-        (Q, measure), measure_name = near(robot, spec.robot, rng, spec), "family_distance"
+        why = family_unavailable(spec.robot, spec.family)
+        if why:
+            raise FamilyNotApplicable(f"{spec.name}: {why}")
+        near = {"near_singular_knee": _near_straight_knee,
+                "near_singular_sigma_min": _near_sigma_min}.get(spec.family, _near_aligned_axes)
+        measure_name = "sigma_min" if spec.family == "near_singular_sigma_min" else "family_distance"
+        Q, measure = near(robot, spec.robot, rng, spec)
     frames, targets = _targets_of(robot, spec.robot, Q)
     return Workload(spec, names, Q, frames, targets, measure, measure_name)
 

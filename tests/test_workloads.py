@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from bench.lecture._common import make_leg
-from bench.workloads import (ALIGNED_AXES, FAMILIES, KNEE, SIDES, SINGULAR_FAMILIES, START_POLICIES, TARGET_FAMILIES,
+from bench.workloads import (ALIGNED_AXES, FAMILIES, SIDES, SINGULAR_FAMILIES, START_POLICIES, TARGET_FAMILIES,
                              UNREACHABLE_FACTOR, WorkloadSpec, collinear_axes, collinear_configurations,
                              family_distance, frame_pose, generate, leg_indices, line_residual, nominal_configuration,
+                             role_positions, straight_knee_angle,
                              random_configurations, reach_bound, reference_robot, rng_for, start_configurations,
                              target_side)
 from reference_impl import singularity
@@ -93,7 +94,7 @@ def test_near_straight_knee(workloads, robot):
     assert w.measure_name == "family_distance"
     for i, q in enumerate(w.q):
         side = target_side(i)
-        knee = q[leg_indices(ref, robot, side)[KNEE]]
+        knee = q[ref.joint_index(get_robot_spec(robot).knee_joints[side])] - straight_knee_angle(robot, side)
         assert abs(knee) <= bound
         distance = reference_distance(robot, q, side, "near_singular_knee")  # geometric, from the joint axes
         assert distance <= bound + 1e-12
@@ -142,10 +143,10 @@ def test_near_singular_families_are_near_singular(workloads, robot, family):
 def test_collinear_solutions_are_exactly_singular(robot, family, side):
     """Distance 0 (the solve before the perturbation): the axes on one line, the Jacobian rank-deficient."""
     ref, leg = reference_robot(robot), make_leg(robot, side)
-    Q = collinear_configurations(ref, robot, side, ALIGNED_AXES[family], 6, np.random.default_rng(5))
+    Q = collinear_configurations(ref, robot, side, role_positions(robot, side, ALIGNED_AXES[family]), 6, np.random.default_rng(5))
     lower, upper = ref.joint_limits
     assert Q.shape == (6, ref.dof) and np.all((Q >= lower) & (Q <= upper))
-    residual, _ = line_residual(ref, leg.joints, Q, ALIGNED_AXES[family])
+    residual, _ = line_residual(ref, leg.joints, Q, role_positions(robot, side, ALIGNED_AXES[family]))
     assert np.linalg.norm(residual, axis=1).max() < 1e-12
     for q in Q:
         assert reference_distance(robot, q, side, family) < 1e-9
@@ -158,11 +159,12 @@ def test_collinear_axes_respects_the_limits_and_reports_failures():
     ref = reference_robot("op3")
     joints = get_robot_spec("op3").leg_joints["left"]
     starts = random_configurations(ref, 200, np.random.default_rng(2))
-    Q, ok = collinear_axes(ref, joints, starts, ALIGNED_AXES["near_singular_roll_roll"])
+    roles = role_positions("op3", "left", ALIGNED_AXES["near_singular_roll_roll"])
+    Q, ok = collinear_axes(ref, joints, starts, roles)
     lower, upper = ref.joint_limits
     assert np.all((Q >= lower) & (Q <= upper))  # every iterate, converged or not
     assert 0 < ok.sum() < len(ok)  # some starts fail inside the limits: hence the retries
-    residual = np.linalg.norm(line_residual(ref, joints, Q, ALIGNED_AXES["near_singular_roll_roll"])[0], axis=1)
+    residual = np.linalg.norm(line_residual(ref, joints, Q, roles)[0], axis=1)
     assert residual[ok].max() <= 1e-12 < residual[~ok].min()
     untouched = [ref.joint_index(j) for j in joints[:2] + joints[5:]] + leg_indices(ref, "op3", "right")
     np.testing.assert_array_equal(Q[:, untouched], starts[:, untouched])
