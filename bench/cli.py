@@ -1,8 +1,10 @@
 """`python -m bench`: run the benchmark steps and write results/.
 
-    python -m bench run [--full] [--robots op3 ...] [--libraries pinocchio ...] [--out results]
+    python -m bench run [--profile smoke|quick|full] [--robot op3 --robot my.urdf ...]
+                        [--base LINK] [--feet LEFT RIGHT] [--library pinocchio ...] [--out results]
     python -m bench report [--out results]
-    python -m bench conformance | timing | ik | lecture  [same options]   (one step)
+    python -m bench conformance | timing | ik | lecture | fast_targets  [same options]   (one step)
+    python -m bench list                 the robots, libraries, steps and profiles
 
 `run` does every step of STEPS in order; a step that fails is reported and
 the others still run (exit status 1). Each step prints its elapsed time; the
@@ -29,80 +31,15 @@ RUNS_FLOAT_FORMAT = "%.10g"  # per-solve errors and times: 10 significant digits
 DEFAULT_SEED = 20240601
 
 
-# -- profiles: every size and budget of a run, as data ---------------------------------
-
-
-@dataclass(frozen=True)
-class Profile:
-    """Sizes and budgets of one run profile."""
-
-    name: str
-    conformance_configs: int
-    ik_reachable: int  # targets per library/method/start policy/tolerance profile
-    ik_near_singular: int  # per near-singular family
-    ik_unreachable: int
-    ik_tolerance_profiles: tuple[str, ...]
-    ik_time_limit: float  # s per solve
-    ik_robots: tuple[str, ...] | None  # None: every requested robot
-    timing_robots: tuple[str, ...] | None
-    timing_budget_s: float  # measuring time per benchmark
-    timing_min_rounds: int
-    timing_max_rounds: int
-    batch_sizes: tuple[int, ...] = (1, 100, 10_000)
-    # robots whose IK workloads are smaller than the profile's: (robot, reachable, near-singular, unreachable)
-    ik_smaller: tuple[tuple[str, int, int, int], ...] = ()
-    ik_runs_file: str = "ik_runs.csv"  # the full profile's per-solve table is gzip-compressed (~10x)
-
-    @property
-    def quick(self) -> bool:
-        return self.name == "quick"
-
-    def ik_sizes(self, robot: str) -> dict[str, int]:
-        """Targets per IK workload of robot: reachable, near_singular (each of its families), unreachable."""
-        sizes = (self.ik_reachable, self.ik_near_singular, self.ik_unreachable)
-        sizes = next((tuple(row[1:]) for row in self.ik_smaller if row[0] == robot), sizes)
-        return {"reachable": sizes[0], "near_singular": sizes[1], "unreachable": sizes[2]}
-
-
-PROFILES = {
-    "quick": Profile(
-        name="quick",
-        conformance_configs=200,
-        ik_reachable=1000,
-        ik_near_singular=50,
-        ik_unreachable=50,
-        ik_tolerance_profiles=("default",),
-        ik_time_limit=1.0,
-        ik_robots=("op3",),
-        timing_robots=("op3",),
-        timing_budget_s=0.2,
-        timing_min_rounds=3,
-        timing_max_rounds=1000,
-    ),
-    "full": Profile(
-        name="full",
-        conformance_configs=2000,
-        ik_reachable=10_000,
-        ik_near_singular=1000,
-        ik_unreachable=1000,
-        ik_tolerance_profiles=("strict", "default", "loose"),
-        ik_time_limit=1.0,
-        ik_robots=None,
-        timing_robots=None,
-        timing_budget_s=1.0,
-        timing_min_rounds=5,
-        timing_max_rounds=10_000,
-        ik_runs_file="ik_runs.csv.gz",
-        # the textbook biped "where cheap": at the quick sizes (its recursive reference
-        # solvers, ~10 ms per solve, would otherwise add about an hour)
-        ik_smaller=(("textbook_biped", 1000, 50, 50),),
-    ),
-}
+from .profiles import DEFAULT_PROFILE, PROFILES, Profile  # noqa: F401 - re-exported for the steps
 
 
 @dataclass
 class RunContext:
-    """What every step gets: where to write, which profile, robots, libraries and seed."""
+    """What every step gets: where to write, which profile, robots, libraries and seed.
+
+    robots are names that robots.get_robot_spec resolves (every robot of the run is
+    resolved, and so registered, before the first step)."""
 
     out: Path
     profile: Profile
@@ -110,19 +47,22 @@ class RunContext:
     libraries: tuple[str, ...]
     seed: int
     resume: bool = False
-    robots_given: bool = False  # --robots on the command line overrides the profile's per-step robots
     progress_stream: object = field(default_factory=lambda: sys.stderr, repr=False)
 
-    def robots_for(self, per_step: tuple[str, ...] | None) -> tuple[str, ...]:
-        if self.robots_given or per_step is None:
-            return self.robots
-        return tuple(r for r in self.robots if r in per_step)
+    def specs(self):
+        """The RobotSpec of each robot of the run."""
+        from robots import get_robot_spec
+
+        return [get_robot_spec(robot) for robot in self.robots]
 
     def metadata(self, step: str, **extra) -> dict:
+        """Run metadata of a results file: the robots as discovered (base, feet, legs, nominal
+        posture), so that the run can be reproduced from its results alone."""
         from .results import run_metadata
 
         return run_metadata(seed=self.seed, profile=self.profile.name, step=step,
-                            extra={"robots": list(self.robots), "libraries": list(self.libraries), **extra})
+                            extra={"robots": list(self.robots), "libraries": list(self.libraries),
+                                   "robot_specs": {spec.name: spec.to_dict() for spec in self.specs()}, **extra})
 
 
 class ProgressLine:
@@ -154,24 +94,28 @@ class ProgressLine:
 
 
 def step_conformance(ctx: RunContext) -> list[Path]:
-    """Every library against every other on random configurations → conformance.csv."""
+    """Every library against every other on random configurations: the poses of every link,
+    the soles' Jacobians, mass and COM → conformance.csv."""
     import pandas as pd
 
-    from robots import get_robot_spec
-
-    from .conformance import run_conformance
+    from .conformance import COLUMNS, run_conformance
     from .results import write_table
+    from .robot_models import reference_robot
     from .workloads import WorkloadSpec, generate
 
+    if len(ctx.libraries) < 2:
+        print(f"[conformance] compares libraries pairwise: it needs two or more, got {list(ctx.libraries)}; "
+              "conformance.csv will have no rows", file=ctx.progress_stream)
     tables = []
-    for robot in ctx.robots:
-        spec = get_robot_spec(robot)
-        Q = generate(WorkloadSpec("random_configs", robot, ctx.profile.conformance_configs, ctx.seed)).q
-        tables.append(run_conformance(spec, list(ctx.libraries), Q, list(spec.feet.values())))
-        print(f"[conformance] {robot}: {len(Q)} configurations, {len(tables[-1])} rows", file=ctx.progress_stream)
+    for spec in ctx.specs():
+        Q = generate(WorkloadSpec("random_configs", spec.name, ctx.profile.conformance_configs, ctx.seed)).q
+        links = reference_robot(spec.name).link_names
+        tables.append(run_conformance(spec, list(ctx.libraries), Q, links, jacobian_frames=list(spec.feet.values())))
+        print(f"[conformance] {spec.name}: {len(Q)} configurations, {len(links)} links, {len(tables[-1])} rows",
+              file=ctx.progress_stream)
     path = ctx.out / "conformance.csv"
-    write_table(pd.concat(tables, ignore_index=True), path,
-                ctx.metadata("conformance", n_configs=ctx.profile.conformance_configs))
+    table = pd.concat(tables, ignore_index=True) if tables else pd.DataFrame(columns=COLUMNS)
+    write_table(table, path, ctx.metadata("conformance", n_configs=ctx.profile.conformance_configs))
     return [path]
 
 
@@ -182,22 +126,25 @@ def step_timing(ctx: RunContext) -> list[Path]:
     from .timing.config import ENV_VAR, TimingConfig
     from .timing_results import load_timing, machine_info
 
-    robots = ctx.robots_for(ctx.profile.timing_robots)
     work = ctx.out / ".tmp-timing"
     work.mkdir(parents=True, exist_ok=True)
     raw, status = work / "benchmark.json", work / "status.json"
     for stale in (raw, status):
         stale.unlink(missing_ok=True)
     config = TimingConfig(
-        robots=robots, libraries=ctx.libraries, batch_sizes=ctx.profile.batch_sizes,
+        robots=ctx.robots, robot_specs=tuple(spec.to_dict() for spec in ctx.specs()),
+        libraries=ctx.libraries, batch_sizes=ctx.profile.batch_sizes,
         budget_s=ctx.profile.timing_budget_s, min_rounds=ctx.profile.timing_min_rounds,
         max_rounds=ctx.profile.timing_max_rounds, seed=ctx.seed, status_file=str(status),
     )
     command = [
         sys.executable, "-m", "pytest", "bench/timing", "-p", "no:cacheprovider",
         "-o", "python_files=bench_*.py", "--benchmark-disable-gc", f"--benchmark-json={raw}",
-        "--benchmark-columns=median,iqr,rounds,iterations", "--benchmark-sort=fullname", "-q",
+        "--benchmark-columns=median,iqr,rounds,iterations", "--benchmark-sort=fullname",
+        "--benchmark-time-unit=us", "-q",
     ]  # fmt: skip
+    # pytest-benchmark's table is µs per call (per call of a batch for *_batch); timing.csv and the
+    # report add µs per configuration.
     print(f"[timing] {' '.join(command[2:])}", file=ctx.progress_stream, flush=True)
     env = {**_environ(), ENV_VAR: config.to_env()}
     completed = subprocess.run(command, cwd=PROJECT_ROOT, env=env)
@@ -223,9 +170,9 @@ def step_ik(ctx: RunContext) -> list[Path]:
 
     from .adapters import make_adapter
     from .ik_protocol import RUN_COLUMNS, IKProtocolSettings, group_id, run_ik_protocol, summarize_runs
-    from .results import write_summary, write_table
+    from .results import summary_row, write_summary, write_table
     from .threads import THREADS, single_thread
-    from .workloads import START_POLICIES, TARGET_FAMILIES, WorkloadSpec, generate
+    from .workloads import START_POLICIES, TARGET_FAMILIES, FamilyNotApplicable, WorkloadSpec, generate
 
     profile = ctx.profile
     settings = IKProtocolSettings(profiles=profile.ik_tolerance_profiles, time_limit=profile.ik_time_limit)
@@ -238,12 +185,18 @@ def step_ik(ctx: RunContext) -> list[Path]:
                     RUNS_FLOAT_FORMAT)
 
     finished, status_rows = [], []
-    robots = ctx.robots_for(profile.ik_robots)
     with single_thread():  # torch too: every library on one core (bench/threads.py)
-        for robot in robots:
-            sizes = profile.ik_sizes(robot)
-            workloads = [generate(WorkloadSpec(family, robot, sizes.get(family, sizes["near_singular"]), ctx.seed))
-                         for family in TARGET_FAMILIES]
+        for robot in ctx.robots:
+            workloads = []
+            for family in TARGET_FAMILIES:
+                try:
+                    workloads.append(generate(WorkloadSpec(family, robot, profile.ik_size(family), ctx.seed)))
+                except FamilyNotApplicable as exc:
+                    print(f"[ik {robot}] {family}: {exc}", file=ctx.progress_stream)
+                    status_rows.append(summary_row(library="", library_version="", robot=robot, operation="ik",
+                                                   workload=family,
+                                                   metric="success_rate", value=float("nan"), unit="%",
+                                                   status=str(exc).split(": ", 1)[1]))
             libraries = {name: (lambda name=name, robot=robot: make_adapter(name, robot)) for name in ctx.libraries}
             progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
             runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,
@@ -253,7 +206,7 @@ def step_ik(ctx: RunContext) -> list[Path]:
             status_rows += status
     runs = pd.concat(finished, ignore_index=True) if finished else pd.DataFrame(columns=list(RUN_COLUMNS))
     meta = ctx.metadata("ik", ik_settings=settings.__dict__ | {"profiles": list(settings.profiles)},
-                        torch_threads=THREADS, workload_sizes={robot: profile.ik_sizes(robot) for robot in robots})
+                        torch_threads=THREADS, workload_sizes=profile.ik_sizes())
     write_table(runs, runs_csv, meta, RUNS_FLOAT_FORMAT)
     write_summary(summarize_runs(runs, settings, status_rows), summary_csv, meta)
     for other in {p.ik_runs_file for p in PROFILES.values()} - {runs_csv.name}:
@@ -303,33 +256,23 @@ STEPS = (
 
 
 def _resolve(step: Step):
-    """The step's function, or None when its module is not written yet."""
+    """The step's function (an import error is a bug of the suite, and propagates)."""
     module, _, function = step.target.partition(":")
-    try:
-        return getattr(importlib.import_module(module), function)
-    except ModuleNotFoundError as exc:
-        if exc.name and module.startswith(exc.name):
-            return None
-        raise
-    except AttributeError:
-        return None
+    return getattr(importlib.import_module(module), function)
 
 
 def run_steps(ctx: RunContext, steps) -> int:
     """Run steps in order; print elapsed time per step; 1 if any failed."""
-    failed = []
+    failed, written_so_far = [], []
     total = time.perf_counter()
     for step in steps:
         start = time.perf_counter()
         print(f"== {step.name}: {step.help}", file=ctx.progress_stream, flush=True)
         function = _resolve(step)
-        if function is None:
-            print(f"== {step.name}: skipped ({step.target} not available yet)", file=ctx.progress_stream)
-            continue
         try:
             written = function(ctx) or []
         except KeyboardInterrupt:
-            print(f"\n== {step.name}: interrupted; files already written are complete", file=ctx.progress_stream)
+            _interrupted(ctx, step, written_so_far)
             raise
         except Exception as exc:  # noqa: BLE001 - one failing step must not stop the others
             import traceback
@@ -338,62 +281,137 @@ def run_steps(ctx: RunContext, steps) -> int:
             failed.append(step.name)
             print(f"== {step.name}: FAILED after {time.perf_counter() - start:.1f} s: {exc}", file=ctx.progress_stream)
             continue
-        names = ", ".join(str(Path(p).relative_to(ctx.out)) if Path(p).is_relative_to(ctx.out) else str(p)
-                          for p in written)
+        written_so_far += [Path(p) for p in written]
+        names = ", ".join(_shown(p, ctx.out) for p in written)
         print(f"== {step.name}: done in {time.perf_counter() - start:.1f} s  {names}", file=ctx.progress_stream)
     print(f"== total {time.perf_counter() - total:.1f} s" + (f"; failed: {', '.join(failed)}" if failed else ""),
           file=ctx.progress_stream)
     return 1 if failed else 0
 
 
+def _shown(path, out: Path) -> str:
+    """A written file as the user finds it: relative to the current folder when under it."""
+    path = Path(path).resolve()
+    return str(path.relative_to(Path.cwd())) if path.is_relative_to(Path.cwd()) else str(path)
+
+
+def _interrupted(ctx: RunContext, step: Step, written: list[Path]) -> None:
+    """What an interrupted run leaves behind and how to go on."""
+    lines = [f"\n== {step.name}: interrupted."]
+    if written:
+        lines.append(f"   complete files of the steps before it: {', '.join(_shown(p, ctx.out) for p in written)}")
+    checkpoints = ctx.out / ".tmp-checkpoint"
+    groups = len(list(checkpoints.glob("*.csv"))) if checkpoints.is_dir() else 0
+    if groups:
+        lines.append(f"   the IK step saved {groups} finished groups in {_shown(checkpoints, ctx.out)}: rerun the same "
+                     "command with --resume to go on from there (the ik step alone: python -m bench ik --resume ...)")
+    lines.append("   files of this step and of the steps after it were not written; the report shows the old ones "
+                 "or 'not run yet' (rebuild it with python -m bench report)")
+    print("\n".join(lines), file=ctx.progress_stream, flush=True)
+
+
 # -- command line ------------------------------------------------------------------------
 
 
+def _listing() -> str:
+    """Robots, libraries, steps and profiles, as `list` and --help show them."""
+    from robots import example_robot_data_names, robot_names
+
+    from .adapters import ADAPTERS
+
+    rows = [("robots (registered)", ", ".join(robot_names())),
+            ("robots (example-robot-data)", ", ".join(example_robot_data_names())),
+            ("robots (your own)", "any path to a .urdf or .xacro file"),
+            ("libraries", ", ".join(ADAPTERS)),
+            ("steps of run", ", ".join(s.name for s in STEPS)),
+            ("profiles", ", ".join(f"{p.name}{' (default)' if p.name == DEFAULT_PROFILE else ''}"
+                                   for p in PROFILES.values()))]
+    return "\n".join(f"  {name + ':':<30}{value}" for name, value in rows)
+
+
 def _parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="python -m bench", description=__doc__.split("\n\n")[0],
+                                     epilog="names:\n" + _listing(), formatter_class=argparse.RawDescriptionHelpFormatter)
     common = argparse.ArgumentParser(add_help=False)
     common.add_argument("--out", type=Path, default=Path("results"), help="results folder (default: ./results)")
-    common.add_argument("--full", action="store_true", help="the full profile (default: quick)")
-    common.add_argument("--robots", nargs="+", metavar="ROBOT", help="robots (default: all; quick runs "
-                        "timing and IK on op3 only unless robots are given)")
-    common.add_argument("--libraries", nargs="+", metavar="LIB", help="adapter names (default: all registered; "
-                        "unavailable ones give 'not run' rows)")
+    common.add_argument("--profile", choices=tuple(PROFILES), default=DEFAULT_PROFILE,
+                        help="; ".join(f"{p.name}: {p.help}" for p in PROFILES.values()))
+    common.add_argument("--full", dest="profile", action="store_const", const="full", help="the same as --profile full")
+    common.add_argument("--robot", "--robots", dest="robots", action="extend", nargs="+", metavar="ROBOT",
+                        help="a registered robot, an example-robot-data robot or a .urdf/.xacro path; repeatable "
+                             "(default: the registered robots)")
+    common.add_argument("--base", metavar="LINK", help="the base link of the robot file given (default: found)")
+    common.add_argument("--feet", nargs=2, metavar=("LEFT", "RIGHT"),
+                        help="the two sole frames of the robot file given (default: found)")
+    common.add_argument("--library", "--libraries", dest="libraries", action="extend", nargs="+", metavar="LIB",
+                        help="adapter names (default: all; unavailable ones give 'not installed'/'no GPU' rows)")
     common.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"workload seed (default {DEFAULT_SEED})")
-    common.add_argument("--resume", action="store_true", help="ik: reuse finished groups of an interrupted run")
+    common.add_argument("--resume", action="store_true",
+                        help="ik: reuse the finished groups of an interrupted run in the same --out")
     sub = parser.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="the robots, libraries, steps and profiles the suite knows")
     sub.add_parser("run", parents=[common], help="every step: " + ", ".join(s.name for s in STEPS))
     for step in STEPS:
         sub.add_parser(step.name, parents=[common], help=step.help)
     return parser
 
 
-def _context(args) -> RunContext:
-    from robots import robot_names
+class UsageError(Exception):
+    """A command line the suite cannot run; str() says what is wrong and what to give instead."""
 
+
+def _resolve_robots(args, stream) -> tuple[str, ...]:
+    """Resolve (discover) every robot asked for and print what was found; the names."""
+    from robots import resolve_robot, robot_names
+
+    asked = list(dict.fromkeys(args.robots or robot_names()))
+    overridden = [r for r in asked if r not in robot_names()] if (args.base or args.feet) else []
+    if (args.base or args.feet) and len(overridden) != 1:
+        raise UsageError("--base and --feet apply to one robot file: give exactly one --robot FILE (or "
+                         f"example-robot-data name) with them; got {overridden or 'none'}")
+    names = []
+    for robot in asked:
+        extra = {"base": args.base, "feet": tuple(args.feet) if args.feet else None} if robot in overridden else {}
+        try:
+            spec = resolve_robot(robot, **extra)
+        except (ValueError, OSError) as exc:  # DiscoveryError, URDFError, unknown name: say it, no traceback
+            raise UsageError(f"--robot {robot}: {exc}") from None
+        print(spec.summary(), file=stream)
+        names.append(spec.name)
+    return tuple(names)
+
+
+def _context(args) -> RunContext:
     from .adapters import ADAPTERS
 
-    for kind, given, known in (("robot", args.robots, robot_names()), ("library", args.libraries, tuple(ADAPTERS))):
-        unknown = sorted(set(given or ()) - set(known))
-        if unknown:
-            raise SystemExit(f"unknown {kind}(s) {unknown}; known: {', '.join(known)}")
-    return RunContext(
-        out=args.out.resolve(),
-        profile=PROFILES["full" if args.full else "quick"],
-        robots=tuple(args.robots or robot_names()),
-        libraries=tuple(args.libraries or ADAPTERS),
-        seed=args.seed,
-        resume=args.resume,
-        robots_given=bool(args.robots),
-    )
+    unknown = sorted(set(args.libraries or ()) - set(ADAPTERS))
+    if unknown:
+        raise UsageError(f"unknown librar{'y' if len(unknown) == 1 else 'ies'} {', '.join(unknown)}; "
+                         f"known: {', '.join(ADAPTERS)}")
+    out = args.out.resolve()
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise UsageError(f"--out {args.out}: cannot create the results folder: {exc.strerror or exc}") from None
+    robots = () if args.command == "report" else _resolve_robots(args, sys.stderr)  # report: the CSVs' robots
+    return RunContext(out=out, profile=PROFILES[args.profile], robots=robots,
+                      libraries=tuple(dict.fromkeys(args.libraries or ADAPTERS)), seed=args.seed,
+                      resume=args.resume)
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
-    ctx = _context(args)
-    ctx.out.mkdir(parents=True, exist_ok=True)
+    if args.command == "list":
+        print(_listing())
+        return 0
+    try:
+        ctx = _context(args)
+    except UsageError as exc:
+        print(f"python -m bench {args.command}: error: {exc}", file=sys.stderr)
+        return 2
     steps = STEPS if args.command == "run" else [s for s in STEPS if s.name == args.command]
-    print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, seed {ctx.seed}, out {ctx.out}",
-          file=ctx.progress_stream)
+    print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, libraries {', '.join(ctx.libraries)}, "
+          f"seed {ctx.seed}, out {ctx.out}", file=ctx.progress_stream)
     try:
         return run_steps(ctx, steps)
     except KeyboardInterrupt:

@@ -1,7 +1,7 @@
 """Conformance: every library against every other on the same configurations.
 
     from bench.conformance import run_conformance
-    table = run_conformance("op3", ["reference", "pinocchio", "placo"], Q, ["l_leg_end", "r_leg_end"])
+    table = run_conformance(spec, ["reference", "pinocchio", "placo"], Q, frames, jacobian_frames=soles)
 
 One long ("tidy") table, one row per (pair, quantity, statistic); see COLUMNS.
 Deviations are always computed from the poses themselves: position = distance
@@ -70,7 +70,8 @@ def _attempt(compute, capable: bool):
         return _Missing(f"failed: {type(exc).__name__}: {exc}")
 
 
-def _results(adapter: Adapter, Q: np.ndarray, frames: list[str], joint_names: list[str]) -> dict:
+def _results(adapter: Adapter, Q: np.ndarray, frames: list[str], jacobian_frames: list[str],
+             joint_names: list[str]) -> dict:
     """Every quantity of one adapter on Q (or _Missing)."""
     if list(adapter.joint_names) != joint_names:
         note = f"failed: joint order {adapter.joint_names} is not the reference order"
@@ -78,7 +79,7 @@ def _results(adapter: Adapter, Q: np.ndarray, frames: list[str], joint_names: li
     caps = adapter.capabilities
     return {
         "pose": _attempt(lambda: np.asarray(adapter.fk_batch(Q, frames)), caps.fk),
-        "jacobian": _attempt(lambda: np.stack([adapter.jacobian_batch(Q, f) for f in frames], axis=1),
+        "jacobian": _attempt(lambda: np.stack([adapter.jacobian_batch(Q, f) for f in jacobian_frames], axis=1),
                              caps.jacobian),
         "total_mass": _attempt(lambda: np.array([adapter.total_mass()]), caps.mass),
         "com": _attempt(lambda: np.stack([adapter.center_of_mass(q) for q in Q]), caps.mass),
@@ -102,7 +103,8 @@ _SOURCE = {"position": "pose", "rotation": "pose", "jacobian": "jacobian", "tota
            "com": "com"}
 
 
-def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str]) -> pd.DataFrame:
+def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str],
+                    jacobian_frames: Sequence[str] | None = None) -> pd.DataFrame:
     """Compare every pair of adapters on configurations Q; one long table.
 
     Parameters
@@ -113,8 +115,9 @@ def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str]) -> pd.Da
         NaN with the reason in `note` (e.g. "not run: no GPU"). Order matters
         only for row order: pairs are (adapters[i], adapters[j]) with i < j.
     Q : (N, n) configurations in the reference joint order (reference_impl's joint_names).
-    frames : frame (link) names; poses are compared over every (configuration, frame),
-        Jacobians per (configuration, frame).
+    frames : frame (link) names; poses are compared over every (configuration, frame).
+    jacobian_frames : frames whose Jacobians are compared per (configuration, frame)
+        (default: frames; the benchmark compares every link's pose and the soles' Jacobians).
 
     Returns
     -------
@@ -131,8 +134,9 @@ def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str]) -> pd.Da
     joint_names = reference_joint_names(spec)
     Q = as_batch(Q, len(joint_names))
     frames = frame_list(frames)
+    jacobian_frames = frames if jacobian_frames is None else frame_list(jacobian_frames)
     entries = _resolve(spec, adapters)
-    results = {name: (_results(adapter, Q, frames, joint_names) if adapter is not None else None)
+    results = {name: (_results(adapter, Q, frames, jacobian_frames, joint_names) if adapter is not None else None)
                for name, adapter, _ in entries}
     rows = []
     for (name_a, ad_a, why_a), (name_b, ad_b, why_b) in combinations(entries, 2):
@@ -152,7 +156,7 @@ def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str]) -> pd.Da
                     "quantity": quantity, "statistic": statistic,
                     "value": values[statistic] if values else np.nan, "unit": unit,
                     "n_configs": 1 if quantity == "total_mass" else len(Q),
-                    "n_frames": len(frames) if per_frame else 0,
+                    "n_frames": (len(jacobian_frames) if quantity == "jacobian" else len(frames)) if per_frame else 0,
                     "note": note,
                     "version_a": ad_a.version if ad_a else "", "version_b": ad_b.version if ad_b else "",
                 })

@@ -143,7 +143,7 @@ class CleanDescription:
         keep = self._subtree(base)
         dropped = sorted(set(self._links()) - keep)
         for joint in self._joints():
-            if joint.find("child").get("link") not in keep:
+            if joint.find("child").get("link") not in keep or joint.find("child").get("link") == base:
                 self.root.remove(joint)
         for link in dropped:
             self._remove_link(link)
@@ -197,7 +197,9 @@ class CleanDescription:
                     joint.remove(elem)
             joint.set("type", "fixed")
             self.mimic_frozen.append(name)
-            self.notes.append(f"mimic joint '{name}' frozen at its offset {value:g} (leader at 0)")
+        if self.mimic_frozen:
+            self.notes.append(f"{len(self.mimic_frozen)} mimic joint(s) frozen as fixed at their offset (leader at 0): "
+                              + ", ".join(self.mimic_frozen))
 
     def text(self) -> str:
         ET.indent(self.root, space="  ")

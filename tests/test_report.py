@@ -115,7 +115,7 @@ def test_ik_step_end_to_end(tmp_path):
     (tmp_path / PROFILES["full"].ik_runs_file).write_text("an older full run")  # replaced, not left beside
     with open(os.devnull, "w") as quiet:
         ctx = RunContext(out=tmp_path, profile=tiny, robots=("op3",), libraries=("pinocchio", "no_such_lib"), seed=3,
-                         robots_given=True, progress_stream=quiet)
+                         progress_stream=quiet)
         written = step_ik(ctx)
     runs = read_table(written[0])
     assert len(runs) == 2 * (4 + 3 * 2 + 2) and set(runs["library"]) == {"pinocchio"}
@@ -127,19 +127,12 @@ def test_ik_step_end_to_end(tmp_path):
                                                           "ik_summary.meta.json"]
 
 
-def test_profile_ik_sizes():
-    full, quick = PROFILES["full"], PROFILES["quick"]
-    assert full.ik_sizes("op3") == {"reachable": 10_000, "near_singular": 1000, "unreachable": 1000}
-    assert full.ik_sizes("textbook_biped") == quick.ik_sizes("op3") == {"reachable": 1000, "near_singular": 50,
-                                                                         "unreachable": 50}
-
-
 def test_ik_step_resume_reuses_solves(tmp_path):
     """--resume: groups found in the last ik_runs.csv (or checkpoints) are not solved again."""
     tiny = replace(PROFILES["quick"], ik_reachable=2, ik_near_singular=1, ik_unreachable=1)
     with open(os.devnull, "w") as quiet:
         ctx = RunContext(out=tmp_path, profile=tiny, robots=("op3",), libraries=("pinocchio",), seed=3,
-                         robots_given=True, progress_stream=quiet)
+                         progress_stream=quiet)
         first = read_table(step_ik(ctx)[0])
         again = read_table(step_ik(replace(ctx, resume=True))[0])
     assert first["time_s"].tolist() == again["time_s"].tolist()  # same measured times: reused

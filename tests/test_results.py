@@ -127,7 +127,7 @@ def test_timing_step_end_to_end(tmp_path):
                    timing_max_rounds=5)
     with open(os.devnull, "w") as quiet:
         ctx = RunContext(out=tmp_path, profile=tiny, robots=("op3",), libraries=("reference", "no_such_lib"),
-                         seed=1, robots_given=True, progress_stream=quiet)
+                         seed=1, progress_stream=quiet)
         written = step_timing(ctx)
     frame = read_table(written[0])
     validate_summary(frame)

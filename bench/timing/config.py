@@ -2,6 +2,8 @@
 
 Keys (all optional):
     robots       robot names                           (default: all registered)
+    robot_specs  RobotSpec.to_dict() of robots that are not registered (a user's
+                 file, example-robot-data), registered in the timing process
     libraries    adapter names                         (default: all registered, so
                                                         unavailable ones give "not run" rows)
     batch_sizes  N of the batched FK / Jacobian         (default: 1, 100, 10000)
@@ -39,6 +41,7 @@ def _all_libraries() -> tuple[str, ...]:
 @dataclass(frozen=True)
 class TimingConfig:
     robots: tuple[str, ...] = field(default_factory=_all_robots)
+    robot_specs: tuple[dict, ...] = ()
     libraries: tuple[str, ...] = field(default_factory=_all_libraries)
     batch_sizes: tuple[int, ...] = (1, 100, 10_000)
     budget_s: float = 0.3
@@ -58,7 +61,12 @@ class TimingConfig:
         unknown = set(values) - set(cls.__dataclass_fields__)
         if unknown:
             raise ValueError(f"${ENV_VAR}: unknown keys {sorted(unknown)}")
-        for key in ("robots", "libraries", "batch_sizes"):
+        for key in ("robots", "robot_specs", "libraries", "batch_sizes"):
             if key in values:
                 values[key] = tuple(values[key])
-        return cls(**values)
+        config = cls(**values)
+        from robots import RobotSpec, register
+
+        for spec in config.robot_specs:
+            register(RobotSpec.from_dict(spec))
+        return config

@@ -77,6 +77,13 @@ def feet(robot: str) -> list[str]:
     return list(get_robot_spec(robot).feet.values())
 
 
+def all_links(robot: str) -> list[str]:
+    """Every link of the robot's tree (the whole-tree FK)."""
+    from bench.robot_models import reference_robot
+
+    return list(reference_robot(robot).link_names)
+
+
 def left_foot(robot: str) -> str:
     from robots import get_robot_spec
 

@@ -1,0 +1,63 @@
+"""Run profiles (bench/profiles.toml): the sizes and budgets of a run, as data.
+
+    from bench.profiles import PROFILES
+    PROFILES["quick"].ik_reachable
+"""
+from __future__ import annotations
+
+import tomllib
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+PROFILES_FILE = Path(__file__).with_name("profiles.toml")
+DEFAULT_PROFILE = "quick"
+
+
+@dataclass(frozen=True)
+class Profile:
+    """Sizes and budgets of one run profile (see profiles.toml for what each is for)."""
+
+    name: str
+    help: str
+    conformance_configs: int
+    ik_reachable: int  # targets per library/method/start policy/tolerance profile
+    ik_near_singular: int  # per near-singular family
+    ik_unreachable: int
+    ik_tolerance_profiles: tuple[str, ...]
+    ik_time_limit: float  # s per solve
+    timing_budget_s: float  # measuring time per benchmark
+    timing_min_rounds: int
+    timing_max_rounds: int
+    batch_sizes: tuple[int, ...]
+    lecture_quick: bool  # the lecture experiments at their short sizes
+    fast_targets_n: int  # configurations / targets of the fast-path targets
+    fast_targets_repeats: int  # paired rounds of each fast-path timing
+    ik_runs_file: str = "ik_runs.csv"
+
+    def ik_sizes(self) -> dict[str, int]:
+        """Targets per IK workload: reachable, near_singular (each of its families), unreachable."""
+        return {"reachable": self.ik_reachable, "near_singular": self.ik_near_singular,
+                "unreachable": self.ik_unreachable}
+
+    def ik_size(self, family: str) -> int:
+        """Targets of one IK target family (a near-singular family: ik_near_singular)."""
+        return self.ik_sizes().get(family, self.ik_near_singular)
+
+
+def load_profiles(path: Path = PROFILES_FILE) -> dict[str, Profile]:
+    """{name: Profile} of a profiles file; ValueError naming a missing or unknown key."""
+    with path.open("rb") as f:
+        table = tomllib.load(f)
+    names = {f.name for f in fields(Profile)} - {"name"}
+    required = {f.name for f in fields(Profile) if f.default is f.default_factory} - {"name", "ik_runs_file"}
+    profiles = {}
+    for name, entry in table.items():
+        unknown, missing = set(entry) - names, required - set(entry)
+        if unknown or missing:
+            raise ValueError(f"{path}: profile [{name}]: unknown keys {sorted(unknown)}, missing {sorted(missing)}")
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in entry.items()}
+        profiles[name] = Profile(name=name, **values)
+    return profiles
+
+
+PROFILES = load_profiles()

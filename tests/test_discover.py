@@ -1,0 +1,177 @@
+"""Discovery of base, feet, legs, knees and nominal posture from descriptions as found in the wild."""
+from __future__ import annotations
+
+import math
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pytest
+
+from reference_impl import load_robot
+from robots import DiscoveryError, discover, get_robot_spec, resolve_robot
+from robots.registry import example_robot_data_dir
+from robots.spec import ROLES, RobotSpec
+from urdf_builder import SIX, THREE, biped, write
+
+needs_erd = pytest.mark.skipif(example_robot_data_dir() is None, reason="example-robot-data is not installed")
+
+
+def test_registered_robots_are_discovered_as_their_hand_written_facts():
+    """op3 and the textbook biped come out of discovery with the base, feet, legs and bend they always had."""
+    op3 = get_robot_spec("op3")
+    assert op3.base_link == "body_link" and dict(op3.feet) == {"left": "l_leg_end", "right": "r_leg_end"}
+    assert op3.leg_joints["right"] == tuple(f"r_{role}" for role in ROLES)
+    assert dict(op3.knee_joints) == {"left": "l_knee", "right": "r_knee"}
+    a = 0.3  # robot.toml's nominal_bend; the axis signs of each side decide the angles' signs
+    expected = {"l_hip_pitch": -a, "l_knee": 2 * a, "l_ank_pitch": a, "r_hip_pitch": a, "r_knee": -2 * a,
+                "r_ank_pitch": -a}
+    assert {j: v for j, v in op3.nominal_posture.items() if v} == pytest.approx(expected, abs=1e-15)
+    book = get_robot_spec("textbook_biped")
+    assert book.nominal_posture["l_knee"] == pytest.approx(math.radians(50.0), abs=1e-15)
+    assert op3.urdf == op3.source  # already clean: no copy
+
+
+def test_spec_round_trips_through_its_metadata():
+    """to_dict/from_dict rebuild the same spec (a run can be reproduced from its results)."""
+    spec = get_robot_spec("op3")
+    assert RobotSpec.from_dict(spec.to_dict()) == spec
+
+
+@needs_erd
+def test_talos_from_example_robot_data():
+    """Talos by its package name: 6-joint legs to the sole frames, mimic gripper joints frozen, meshes dropped."""
+    spec = resolve_robot("talos")
+    assert spec.base_link == "base_link"
+    assert dict(spec.feet) == {"left": "left_sole_link", "right": "right_sole_link"}
+    assert spec.leg_joints["left"] == tuple(f"leg_left_{i}_joint" for i in range(1, 7))
+    assert spec.knee_joints["right"] == "leg_right_4_joint" and spec.full_pose("left")
+    assert any("mimic" in note for note in spec.notes) and any("mesh" in note for note in spec.notes)
+    root = ET.parse(spec.urdf).getroot()
+    assert root.find(".//mesh") is None and root.find(".//mimic") is None
+    assert load_robot(spec.urdf).dof == len(spec.nominal_posture)
+
+
+@needs_erd
+@pytest.mark.parametrize("name, flag", [("panda", "--feet"), ("solo", "--feet")])
+def test_non_humanoids_stop_with_the_flag_that_settles_it(name, flag, tmp_path):
+    """An arm (no two legs) or a quadruped (four candidate feet) is a clear error, never a guess."""
+    path = example_robot_data_dir() / {"panda": "panda_description/urdf/panda.urdf",
+                                       "solo": "solo_description/robots/solo12.urdf"}[name]
+    with pytest.raises(DiscoveryError, match=flag) as err:
+        discover(path)
+    assert ("no two legs" in str(err.value)) == (name == "panda")
+    assert ("4 candidate feet" in str(err.value)) == (name == "solo")
+
+
+@needs_erd
+def test_feet_override_settles_a_quadruped():
+    """--feet picks two of the quadruped's feet; each leg is the joints its foot does not share."""
+    path = example_robot_data_dir() / "solo_description/robots/solo12.urdf"
+    spec = discover(path, feet=("FL_FOOT", "FR_FOOT"))
+    assert spec.leg_joints["left"] == ("FL_HAA", "FL_HFE", "FL_KFE") and not spec.full_pose("left")
+    with pytest.raises(DiscoveryError, match="no link 'nope'"):
+        discover(path, feet=("nope", "FR_FOOT"))
+
+
+def test_floating_root_meshes_and_simulator_tags(tmp_path):
+    """A floating root joint goes (base = first real body); package:// meshes and gazebo tags are dropped."""
+    spec = discover(write(tmp_path, "wild", biped(floating_root=True, meshes=True)))
+    assert spec.base_link == "torso" and spec.urdf != spec.source
+    assert any("floating root joint 'root_joint'" in note for note in spec.notes)
+    root = ET.parse(spec.urdf).getroot()
+    assert root.find(".//mesh") is None and root.find("gazebo") is None
+    assert {link.get("name") for link in root.findall("link")} >= {"torso", "l_sole", "r_sole"}
+    assert "world" not in {link.get("name") for link in root.findall("link")}
+
+
+def test_dummy_root_link_is_removed(tmp_path):
+    """A massless root with one fixed child is not the base: its child is."""
+    spec = discover(write(tmp_path, "dummy", biped(dummy_root=True)))
+    assert spec.base_link == "torso" and any("massless root link 'base_footprint'" in n for n in spec.notes)
+
+
+def test_three_joint_legs_get_position_targets(tmp_path):
+    """A 3-joint leg: position-only targets; its knee found; hip and knee bent in the nominal posture."""
+    spec = discover(write(tmp_path, "point_feet", biped(THREE)))
+    assert spec.leg_dof("left") == 3 and spec.target_kind("left") == "position"
+    assert spec.knee_joints["left"] == "l_joint2"
+    assert spec.nominal_posture["l_joint2"] != 0 and spec.nominal_posture["l_joint1"] != 0
+
+
+def test_six_joint_legs_get_roles_and_pose_targets(tmp_path):
+    """Kajita's six axes get the six lecture roles and 6-D pose targets."""
+    spec = discover(write(tmp_path, "six", biped(SIX)))
+    assert dict(spec.leg_roles["left"]) == {role: f"l_joint{i}" for i, role in enumerate(ROLES)}
+    assert spec.full_pose("right")
+
+
+def test_mimic_joints_off_the_legs_are_frozen_on_the_legs_refused(tmp_path):
+    """A mimic finger joint is frozen at its offset; a mimic joint in a leg is 'not supported'."""
+    spec = discover(write(tmp_path, "hand", biped(hand_with_mimic=True)))
+    assert "finger_b_joint" not in load_robot(spec.urdf).joint_names
+    assert "finger_a_joint" in spec.nominal_posture
+    frozen = load_robot(spec.urdf)
+    frozen.forward_kinematics(np.zeros(frozen.dof))
+    hand, finger = frozen.link("hand").R, frozen.link("finger_b").R
+    assert math.isclose(math.atan2((hand.T @ finger)[1, 0], (hand.T @ finger)[0, 0]), 0.25, abs_tol=1e-12)
+    with pytest.raises(DiscoveryError, match="mimic joint.*not supported"):
+        discover(write(tmp_path, "mimic_leg", biped(mimic_on_leg=True)))
+
+
+def test_continuous_joints_become_limited_revolute_joints(tmp_path):
+    """Continuous joints are revolute in [-pi, pi] in the clean copy (one angle per joint in every library)."""
+    spec = discover(write(tmp_path, "cont", biped(continuous_hip_yaw=True)))
+    lower, upper = load_robot(spec.urdf).joint_limits
+    index = load_robot(spec.urdf).joint_index("l_joint0")
+    assert (lower[index], upper[index]) == (-math.pi, math.pi)
+    assert any("continuous" in note for note in spec.notes)
+
+
+def test_three_legs_and_one_leg_are_errors(tmp_path):
+    """Three candidate feet, or a single leg, stop discovery with the candidates and --feet."""
+    with pytest.raises(DiscoveryError, match=r"3 candidate feet.*--feet LEFT RIGHT"):
+        discover(write(tmp_path, "tripod", biped(extra_legs=1)))
+    one_leg = biped().replace('<joint name="r_joint0"', '<joint name="r_joint0_off"')
+    tree = ET.fromstring(one_leg)
+    for elem in list(tree):  # keep the torso and the left leg only
+        name = elem.get("name", "")
+        if name.startswith("r_"):
+            tree.remove(elem)
+    with pytest.raises(DiscoveryError, match="no two legs"):
+        discover(write(tmp_path, "hopper", ET.tostring(tree, encoding="unicode")))
+
+
+def test_base_override_cuts_above_and_refuses_a_moving_base(tmp_path):
+    """--base keeps the tree below a link reached through fixed joints; below a moving joint it refuses."""
+    heavy_root = '<link name="base_footprint"><inertial><mass value="1"/></inertial></link>'
+    path = write(tmp_path, "dummy2", biped(dummy_root=True).replace('<link name="base_footprint"/>', heavy_root))
+    spec = discover(path, base="torso")
+    assert spec.base_link == "torso" and any("base 'torso' given" in n for n in spec.notes)
+    with pytest.raises(ValueError, match="below the movable joint 'l_joint0'"):
+        discover(path, base="l_link0")
+
+
+def test_left_and_right_follow_the_names_when_the_frame_is_turned(tmp_path):
+    """l_/r_ names decide the sides even where the base's +y points to the right foot."""
+    text = biped().replace('xyz="0 0.1 -0.05"', 'xyz="0 PLUS -0.05"').replace('xyz="0 -0.1 -0.05"', 'xyz="0 0.1 -0.05"')
+    spec = discover(write(tmp_path, "turned", text.replace("PLUS", "-0.1")))
+    assert dict(spec.feet) == {"left": "l_sole", "right": "r_sole"}
+    assert any("left/right taken from the names" in n for n in spec.notes)
+
+
+def test_user_file_names_the_robot_and_a_clash_is_refused(tmp_path):
+    """A file's stem is its robot name; a registered name or two files of one stem are refused."""
+    spec = resolve_robot(write(tmp_path, "my_biped", biped()))
+    assert spec.name == "my_biped" and get_robot_spec("my_biped") is spec
+    with pytest.raises(ValueError, match="registered robot"):
+        resolve_robot(write(tmp_path, "op3", biped()))
+    other = tmp_path / "elsewhere"
+    other.mkdir()
+    with pytest.raises(ValueError, match="two robots are named 'my_biped'"):
+        resolve_robot(write(other, "my_biped", biped()))
+
+
+def test_unknown_robot_names_what_is_accepted():
+    """A misspelled robot lists the registered and example-robot-data names and the file option."""
+    with pytest.raises(ValueError, match=r"unknown robot 'op4'.*op3.*\.urdf/\.xacro"):
+        resolve_robot("op4")
