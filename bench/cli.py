@@ -265,10 +265,14 @@ def run_steps(ctx: RunContext, steps) -> int:
     """Run steps in order; print elapsed time per step; 1 if any failed."""
     failed, written_so_far = [], []
     total = time.perf_counter()
-    for step in steps:
+    try:  # every step's function before any runs: a step that cannot be imported is a bug, said at once
+        functions = [_resolve(step) for step in steps]
+    except (ImportError, AttributeError) as exc:
+        print(f"== cannot run: {type(exc).__name__}: {exc}", file=ctx.progress_stream)
+        return 1
+    for step, function in zip(steps, functions):
         start = time.perf_counter()
         print(f"== {step.name}: {step.help}", file=ctx.progress_stream, flush=True)
-        function = _resolve(step)
         try:
             written = function(ctx) or []
         except KeyboardInterrupt:

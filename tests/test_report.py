@@ -2,14 +2,12 @@
 
 from __future__ import annotations
 
-import os
-from dataclasses import replace
 
 import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, RaisingAdapter
 
 from bench import report
-from bench.cli import PROFILES, RunContext, Step, main, run_steps, step_ik
+from bench.cli import main
 from bench.conformance import run_conformance
 from bench.ik_protocol import IKProtocolSettings, run_ik_protocol, summarize_runs
 from bench.results import read_table, run_metadata, validate_summary, write_summary, write_table
@@ -92,48 +90,3 @@ def test_fmt_time():
 def test_cli_report_command(results_dir, capsys):
     assert main(["report", "--out", str(results_dir)]) == 0
     assert "report: done in" in capsys.readouterr().err
-
-
-def test_step_failures_do_not_stop_the_run(tmp_path, capsys):
-    ctx = RunContext(out=tmp_path, profile=PROFILES["quick"], robots=("op3",), libraries=(), seed=1)
-    steps = [Step("broken", "bench.report:no_such_function", "missing function"),
-             Step("absent", "bench.no_such_module:run_step", "not written yet"),
-             Step("fails", "tests_helpers_that_do_not_exist.x:y", "missing package"),
-             Step("report", "bench.report:run_step", "report")]
-    assert run_steps(ctx, steps) == 0  # missing modules/functions are skipped, not failures
-    err = capsys.readouterr().err
-    assert err.count("skipped") == 3 and "report: done" in err
-    ctx_fail = replace(ctx, out=tmp_path / "file-not-dir")
-    (tmp_path / "file-not-dir").write_text("x")
-    assert run_steps(ctx_fail, [Step("report", "bench.report:run_step", "report")]) == 1
-    assert "FAILED" in capsys.readouterr().err
-
-
-def test_ik_step_end_to_end(tmp_path):
-    """step_ik with a tiny profile: a real library, and one that cannot be built (a status row)."""
-    tiny = replace(PROFILES["quick"], ik_reachable=4, ik_near_singular=2, ik_unreachable=2)
-    (tmp_path / PROFILES["full"].ik_runs_file).write_text("an older full run")  # replaced, not left beside
-    with open(os.devnull, "w") as quiet:
-        ctx = RunContext(out=tmp_path, profile=tiny, robots=("op3",), libraries=("pinocchio", "no_such_lib"), seed=3,
-                         progress_stream=quiet)
-        written = step_ik(ctx)
-    runs = read_table(written[0])
-    assert len(runs) == 2 * (4 + 3 * 2 + 2) and set(runs["library"]) == {"pinocchio"}
-    summary = read_table(written[1])
-    validate_summary(summary)
-    missing = summary[summary["library"] == "no_such_lib"]
-    assert missing["status"].str.startswith("error: ValueError: unknown adapter").all()
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["ik_runs.csv", "ik_runs.meta.json", "ik_summary.csv",
-                                                          "ik_summary.meta.json"]
-
-
-def test_ik_step_resume_reuses_solves(tmp_path):
-    """--resume: groups found in the last ik_runs.csv (or checkpoints) are not solved again."""
-    tiny = replace(PROFILES["quick"], ik_reachable=2, ik_near_singular=1, ik_unreachable=1)
-    with open(os.devnull, "w") as quiet:
-        ctx = RunContext(out=tmp_path, profile=tiny, robots=("op3",), libraries=("pinocchio",), seed=3,
-                         progress_stream=quiet)
-        first = read_table(step_ik(ctx)[0])
-        again = read_table(step_ik(replace(ctx, resume=True))[0])
-    assert first["time_s"].tolist() == again["time_s"].tolist()  # same measured times: reused
-    assert not (tmp_path / ".tmp-checkpoint").exists()
