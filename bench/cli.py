@@ -79,9 +79,9 @@ class ProgressLine:
         if now - self.last < (0.2 if self.tty else 10.0) and done < total:
             return
         self.last = now
-        text = f"[{self.step}] {done}/{total} {label}  {now - self.start:.0f} s"
+        text = f"[{self.step}] {label}: {done}/{total}  {now - self.start:.0f} s"
         if self.tty:
-            print("\r" + text.ljust(100)[:120], end="", file=self.stream, flush=True)
+            print("\r" + text.ljust(120)[:160], end="", file=self.stream, flush=True)
         else:
             print(text, file=self.stream, flush=True)
 

@@ -393,7 +393,7 @@ def run_ik_protocol(
     total = sum(len(w) for w, _, _ in groups)
     rows: list[dict] = []
     status_rows: list[dict] = []
-    for name, factory in libraries.items():
+    for rank, (name, factory) in enumerate(libraries.items(), 1):
         runner = _open_runner(name, factory, settings, robot_name, status_rows)
         if runner is None:
             continue
@@ -401,7 +401,7 @@ def run_ik_protocol(
             methods = tuple(getattr(runner.worker.adapter, "ik_methods", ()))
             if not methods:
                 status_rows.append(_status_row(name, runner.version, robot_name, "not supported: no IK"))
-            for method in methods:
+            for method_rank, method in enumerate(methods, 1):
                 solved = 0
                 for workload, policy, profile in groups:
                     keys = {"library": name, "library_version": runner.version, "robot": robot_name,
@@ -409,7 +409,8 @@ def run_ik_protocol(
                             "profile": profile.name, "seed": workload.spec.seed, "workload_size": len(workload)}
                     group = done.get(_group_key({**keys, "time_limit": settings.time_limit}), [])
                     if len(group) != len(workload):  # not run before, or incomplete
-                        label = f"{name}/{method} {workload.spec.family} {policy} {profile.name}"
+                        label = (f"library {rank}/{len(libraries)} {name}, method {method_rank}/{len(methods)} "
+                                 f"{method}, {workload.spec.family} {policy} {profile.name}")
                         report = partial(_report, progress, solved, total, label) if progress else None
                         group = _run_group(runner, method, workload, starts[(policy, len(workload))], profile,
                                            settings, keys, report)
