@@ -48,6 +48,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from reference_impl.ik_limits import FallbackLimits, InteriorLimits
+
 from .threads import single_thread
 
 COLUMNS = ("target", "path", "metric", "reference_value", "peer", "peer_value", "ratio",
@@ -486,17 +488,17 @@ def lm_rows(rows: Rows, s: Setup) -> None:
         _other_seed_rows(rows, s, path, paths[path], limits, settings)
 
 
-LM_VARIANTS = {  # limits option -> (label in the metric, what it is)
-    "check": ("", "ik.py's LM (same W_E, w̄, ‖e‖ < 1e-10, 100 iterations), limits checked afterwards as in "
-                  "the lecture"),
-    "interior": (", limits=\"interior\"", "ik.py's joint-limit-aware LM (log barrier + rotation-weight ramp + bias fade, "
-                                          "ik.lm_interior_step; not the lecture's), ‖e‖ < 1e-10, 100 iterations"),
-    "fallback": (", limits=\"fallback\"", "ik.py's LM, then its limits=\"interior\" for the targets whose answer "
-                                          "failed, from the same nominal posture (no other start; not the lecture's), "
-                                          "‖e‖ < 1e-10, ≤ 100 iterations each"),
+LM_VARIANTS = {  # limits policy (reference_impl.ik_limits) -> (label in the metric, what it is)
+    None: ("", "ik.py's LM (same W_E, w̄, ‖e‖ < 1e-10, 100 iterations), limits checked afterwards as in "
+               "the lecture"),
+    InteriorLimits(): (", limits=\"interior\"", "ik_limits.InteriorLimits: the joint-limit-aware LM (log barrier + "
+                       "rotation-weight ramp + bias fade; not the lecture's), ‖e‖ < 1e-10, 100 iterations"),
+    FallbackLimits(): (", limits=\"fallback\"", "ik_limits.FallbackLimits: ik.py's LM, then InteriorLimits for the "
+                       "targets whose answer failed, from the same nominal posture (no other start; not the "
+                       "lecture's), ‖e‖ < 1e-10, ≤ 100 iterations each"),
 }
-def _lm_options(settings, limits: str) -> dict:
-    """The batched LM's keyword options for the suite's stopping rule and a limits option."""
+def _lm_options(settings, limits) -> dict:
+    """The batched LM's keyword options for the suite's stopping rule and a limits policy."""
     return dict(tol=min(settings.position_tol, settings.rotation_tol), max_iter=settings.max_iter, limits=limits)
 
 

@@ -408,11 +408,12 @@ def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
             assert outcome.library_success == ref.library_success
             if ref.library_success:
                 np.testing.assert_allclose(outcome.q, ref.q, rtol=0, atol=1e-9)
-    # "lm_interior" is the reference's solve_ik(..., method="lm", limits="interior")
+    # "lm_interior" is the reference's solve_ik(..., method="lm", limits=InteriorLimits()), "lm_fallback" FallbackLimits()
     from reference_impl import load_robot, solve_ik
+    from reference_impl.ik_limits import FallbackLimits, InteriorLimits
 
     robot = load_robot(OP3.urdf)
-    for method, limits in (("lm_interior", "interior"), ("lm_fallback", "fallback")):
+    for method, limits in (("lm_interior", InteriorLimits()), ("lm_fallback", FallbackLimits())):
         for outcome, target in zip(adapter.ik_batch(T[:6], "l_leg_end", q0, settings, method), T[:6]):
             ref = solve_ik(robot, "l_leg_end", target, method="lm", q0=q0, limits=limits, tol=1e-10)
             assert outcome.library_success == ref.success and outcome.iterations == ref.iterations

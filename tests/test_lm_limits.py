@@ -1,11 +1,12 @@
-"""The joint-limit-aware LM, solve_ik(..., method="lm", limits="interior") and its fast paths.
+"""The joint-limit policies of reference_impl.ik_limits, solve_ik(..., method="lm",
+limits=InteriorLimits() | FallbackLimits()), and their fast paths.
 
 The batched numpy (lm_batch.lm_batch) and numba (kernels_numba.lm_batch_solve) variants
 against the reference on random batches (≤ 1e-12 on q, the same success, convergence
 and iterations); every result within the limits (successes strictly inside), also
 from starts outside them; a success-rate check from the nominal posture that the variant passes and the
 lecture's default does not; convergence near singular postures thanks to the bias fade;
-the default path unchanged by the new option.
+the default path is the lecture's loop; bad policies are errors.
 """
 
 from __future__ import annotations
@@ -16,8 +17,9 @@ import numpy as np
 import pytest
 
 from bench.workloads import WorkloadSpec, generate, start_configurations
-from reference_impl import fast, ik, load_robot, solve_ik
+from reference_impl import fast, ik, ik_limits, load_robot, solve_ik
 from reference_impl.fast import compile_layout, lm_batch
+from reference_impl.ik_limits import FallbackLimits, InteriorLimits
 from robots import get_robot_spec
 
 OP3 = get_robot_spec("op3")
@@ -25,6 +27,8 @@ ROBOT = load_robot(OP3.urdf)
 LAYOUT = compile_layout(ROBOT)
 FEET = tuple(OP3.feet.values())
 TOL = 1e-12
+INTERIOR, FALLBACK = InteriorLimits(), FallbackLimits()
+POLICIES = {"interior": INTERIOR, "fallback": FALLBACK}
 
 
 @pytest.fixture(scope="module")
@@ -51,7 +55,7 @@ def sample():
     return {foot: wl.targets[frames == foot][:40] for foot in FEET}, starts
 
 
-def _reference(foot, targets, starts, limits="interior"):
+def _reference(foot, targets, starts, limits=INTERIOR):
     return [solve_ik(ROBOT, foot, t, method="lm", q0=q, limits=limits) for t, q in zip(targets, starts)]
 
 
@@ -70,7 +74,7 @@ def reference(sample, nominal):
 def reference_fallback(sample, nominal):
     targets, starts = sample
     return {(foot, start): _reference(foot, targets[foot], starts if start == "random" else [nominal] * 40,
-                                      "fallback")
+                                      FALLBACK)
             for foot in FEET for start in ("random", "nominal")}
 
 
@@ -79,10 +83,11 @@ def reference_fallback(sample, nominal):
 @pytest.mark.parametrize("start", ["nominal", "random"])
 @pytest.mark.parametrize("foot", FEET)
 def test_batched_interior_lm_equals_the_reference(limits, path, start, foot, sample, nominal, request):
+    """The numpy and numba batched paths give the reference's answers (q to 1e-12, flags, iterations)."""
     solve = request.getfixturevalue("nb").lm_batch_solve if path == "numba" else lm_batch.lm_batch
     targets, starts = sample
     ref = request.getfixturevalue("reference" if limits == "interior" else "reference_fallback")[(foot, start)]
-    out = solve(LAYOUT, foot, targets[foot], starts if start == "random" else nominal, limits=limits)
+    out = solve(LAYOUT, foot, targets[foot], starts if start == "random" else nominal, limits=POLICIES[limits])
     np.testing.assert_array_equal(out.success, [r.success for r in ref])
     np.testing.assert_array_equal(out.converged, [r.converged for r in ref])
     np.testing.assert_array_equal(out.within_limits, [r.within_limits for r in ref])
@@ -92,6 +97,7 @@ def test_batched_interior_lm_equals_the_reference(limits, path, start, foot, sam
 
 
 def test_interior_results_stay_strictly_inside_the_limits(sample, reference):
+    """Every InteriorLimits answer lies within the limits, a success strictly inside, also from outside starts."""
     targets, starts = sample
     assert ((starts < LAYOUT.lower) | (starts > LAYOUT.upper)).any()  # some starts are outside
     for foot in FEET:
@@ -104,16 +110,17 @@ def test_interior_results_stay_strictly_inside_the_limits(sample, reference):
             assert ((q[success] > lower) & (q[success] < upper)).all()
             assert all(r.within_limits for r in ref)
         # the iterates cut short by max_iter (barrier still on): strictly inside
-        out = lm_batch.lm_batch(LAYOUT, foot, targets[foot], starts, limits="interior", max_iter=3)
+        out = lm_batch.lm_batch(LAYOUT, foot, targets[foot], starts, limits=INTERIOR, max_iter=3)
         assert ((out.q[:, columns] > lower) & (out.q[:, columns] < upper)).all()
 
 
 def test_fallback_runs_interior_from_the_same_start_where_check_fails(sample, nominal, reference_fallback):
+    """FallbackLimits = the lecture's LM, then InteriorLimits from the same start for its failures only."""
     targets, starts = sample
     for foot in FEET:
         for start, q0 in (("random", starts), ("nominal", nominal)):
             check = lm_batch.lm_batch(LAYOUT, foot, targets[foot], q0)
-            interior = lm_batch.lm_batch(LAYOUT, foot, targets[foot], q0, limits="interior")
+            interior = lm_batch.lm_batch(LAYOUT, foot, targets[foot], q0, limits=INTERIOR)
             ref = reference_fallback[(foot, start)]
             assert (~check.success).any()  # the sample exercises the second run
             for i, r in enumerate(ref):
@@ -121,102 +128,111 @@ def test_fallback_runs_interior_from_the_same_start_where_check_fails(sample, no
                     assert r.iterations == check.iterations[i] and r.success
                 else:
                     assert r.iterations == check.iterations[i] + interior.iterations[i]
-                    assert r.success == interior.success[i] and 'limits="interior" after' in r.message
+                    assert r.success == interior.success[i] and "InteriorLimits after the lecture's" in r.message
             np.testing.assert_array_equal([r.success for r in ref], check.success | interior.success)
 
 
 def test_interior_beats_the_default_from_the_nominal_posture(nominal):
-    """300 reachable targets (both feet), one start: the nominal posture. Measured on this
-    sample: default 283/300, interior 300/300 (on the benchmark's 10 000: 94.71 % vs
-    99.76 %, fallback 99.94 %)."""
+    """On 300 reachable targets (both feet) from the nominal posture, InteriorLimits reaches
+    ≥ 99 % where the lecture's LM stays ≤ 97 %, and FallbackLimits at least as many."""
     wl = generate(WorkloadSpec("reachable", "op3", 300, 3))
     frames = np.array(wl.frames)
     rate = {}
-    for limits in ik.LM_LIMITS:
+    for name, limits in {"check": None, **POLICIES}.items():
         success = [lm_batch.lm_batch(LAYOUT, foot, wl.targets[frames == foot], nominal, limits=limits).success
                    for foot in FEET]
-        rate[limits] = np.concatenate(success).mean()
+        rate[name] = np.concatenate(success).mean()
     assert rate["interior"] >= 0.99
     assert rate["check"] <= 0.97
     assert rate["fallback"] >= rate["interior"]
     # the reference agrees on the first targets of the sample
     for i in range(20):
-        r = solve_ik(ROBOT, wl.frames[i], wl.targets[i], method="lm", q0=nominal, limits="interior")
+        r = solve_ik(ROBOT, wl.frames[i], wl.targets[i], method="lm", q0=nominal, limits=INTERIOR)
         assert r.success and r.within_limits and r.position_error < 1e-10
 
 
-def _converged_near_singularities(nominal) -> int:
+def _converged_near_singularities(nominal, limits) -> int:
     """Targets (of 120: 40 per near-singular family, within 3° of the singular posture) on
     which the reference's interior LM converges from the nominal posture."""
     converged = 0
     for family in ("near_singular_knee", "near_singular_yaw_roll", "near_singular_roll_roll"):
         wl = generate(WorkloadSpec(family, "op3", 40, 3))
-        converged += sum(solve_ik(ROBOT, frame, t, method="lm", q0=nominal, limits="interior").converged
+        converged += sum(solve_ik(ROBOT, frame, t, method="lm", q0=nominal, limits=limits).converged
                          for frame, t in zip(wl.frames, wl.targets))
     return converged
 
 
-def test_the_bias_fade_converges_near_singular_postures(nominal, monkeypatch):
-    """w̄_k = w̄·min(1, √E_k / ε): measured 120/120 converged; with ε = 0 (w̄ kept, as
-    Sugihara's damping) 111/120, the others creeping along the singular direction."""
-    assert ik.lm_interior_constants(ROBOT, FEET[0]).bias_fade > 0.0
-    assert _converged_near_singularities(nominal) == 120
-    monkeypatch.setattr(ik, "LM_INTERIOR", ik.LM_INTERIOR._replace(bias_fade=0.0))
-    assert ik.lm_interior_constants(ROBOT, FEET[0]).bias_fade == 0.0
-    assert _converged_near_singularities(nominal) < 115
+def test_the_bias_fade_converges_near_singular_postures(nominal):
+    """w̄_k = w̄·min(1, √E_k / ε): all 120 near-singular targets converge; with ε = 0 (w̄
+    kept, as Sugihara's damping) several creep along the singular direction instead."""
+    assert INTERIOR.scaled(ROBOT, FEET[0]).bias_fade > 0.0
+    assert _converged_near_singularities(nominal, INTERIOR) == 120
+    no_fade = InteriorLimits(bias_fade=0.0)
+    assert no_fade.scaled(ROBOT, FEET[0]).bias_fade == 0.0
+    assert _converged_near_singularities(nominal, no_fade) < 115
 
 
 def test_faded_bias():
-    assert ik.faded_bias(2.0, 1e-6, 0.0) == 2.0  # ε = 0: w̄ kept
-    np.testing.assert_allclose(ik.faded_bias(2.0, np.array([1e-6, 4.0]), 0.01), [0.2, 2.0])
+    """ε = 0 keeps w̄; otherwise w̄·min(1, √E / ε), elementwise."""
+    assert ik_limits.faded_bias(2.0, 1e-6, 0.0) == 2.0  # ε = 0: w̄ kept
+    np.testing.assert_allclose(ik_limits.faded_bias(2.0, np.array([1e-6, 4.0]), 0.01), [0.2, 2.0])
 
 
-def test_the_default_is_unchanged_by_the_option(sample, nominal, nb):
+def test_the_default_is_the_lecture_loop(sample, nominal):
+    """limits=None is the lecture's loop: q += lm_step(J, calcVWerr) until ‖err‖ < tol, the limits
+    checked afterwards (the same q and iterations as that loop written out here)."""
     targets, _ = sample
     foot = FEET[0]
+    W_E, w_bar = ik.lm_weights(ROBOT, foot)
+    columns = [ROBOT.joint_index(j) for j in ROBOT.route_joints(foot)]
     for t in targets[foot][:10]:
-        a = solve_ik(ROBOT, foot, t, method="lm", q0=nominal)
-        b = solve_ik(ROBOT, foot, t, method="lm", q0=nominal, limits="check")
-        assert a.q == b.q and a.iterations == b.iterations and a.success == b.success
-    for solve in (lm_batch.lm_batch, nb.lm_batch_solve):
-        a, b = solve(LAYOUT, foot, targets[foot], nominal), solve(LAYOUT, foot, targets[foot], nominal, limits="check")
-        for x, y in zip(a, b):
-            np.testing.assert_array_equal(x, y)
+        q = nominal.copy()
+        for iterations in range(101):
+            ROBOT.forward_kinematics(q)
+            err = ik.calc_vw_err(t, ROBOT.transform(foot))
+            if np.linalg.norm(err) < 1e-10 or iterations == 100:
+                break
+            q[columns] += ik.lm_step(ROBOT.jacobian(foot), err, W_E=W_E, w_bar=w_bar)
+        res = solve_ik(ROBOT, foot, t, method="lm", q0=nominal, wrap_angles=False)
+        assert res.iterations == iterations
+        np.testing.assert_array_equal(list(res.q.values()), q[columns])
 
 
-def test_bad_limits_option(nb):
+def test_bad_limits_policy(nb):
+    """A string, a policy of another method, or an object the batched paths do not implement: ValueError."""
     T = np.eye(4)
-    with pytest.raises(ValueError, match="limits must be one of 'check', 'interior'"):
-        solve_ik(ROBOT, "l_leg_end", T, method="lm", limits="clamp")
-    with pytest.raises(ValueError, match="unknown option.*limits"):
-        solve_ik(ROBOT, "l_leg_end", T, method="dls", limits="interior")
+    with pytest.raises(ValueError, match="limits must be None .* or a limits policy object"):
+        solve_ik(ROBOT, "l_leg_end", T, method="lm", limits="interior")
+    with pytest.raises(ValueError, match="InteriorLimits is a limits policy of method 'lm', not of 'dls'"):
+        solve_ik(ROBOT, "l_leg_end", T, method="dls", limits=INTERIOR)
     for solve in (lm_batch.lm_batch, nb.lm_batch_solve):
-        with pytest.raises(ValueError, match="limits must be one of"):
-            solve(LAYOUT, "l_leg_end", T[None], np.zeros(LAYOUT.dof), limits="clamp")
+        with pytest.raises(ValueError, match="limits must be None"):
+            solve(LAYOUT, "l_leg_end", T[None], np.zeros(LAYOUT.dof), limits="interior")
 
 
 def test_interior_step_reduces_to_sugihara_lm():
-    """μ = 0, ρ = 1, c = 1, τ = ∞: lm_interior_step is lm_step."""
+    """μ = 0, ρ = 1, c = 1, τ = ∞: lm_interior_step is lm_step; the barrier and the weights."""
     rng = np.random.default_rng(2)
     J, err, q = rng.normal(size=(6, 6)), rng.normal(size=6) * 0.1, rng.uniform(-0.5, 0.5, 6)
     W_E, w_bar = ik.lm_weights(ROBOT, "l_leg_end")
-    step = ik.lm_interior_step(J, err, q, -np.ones(6), np.ones(6), W_k=ik.lm_interior_weights(W_E, 1.0),
+    step = ik_limits.lm_interior_step(J, err, q, -np.ones(6), np.ones(6), W_k=ik_limits.interior_weights(W_E, 1.0),
                                w_bar=w_bar, mu=0.0, energy=1.0, boundary=np.inf)
     np.testing.assert_allclose(step, ik.lm_step(J, err, W_E=W_E, w_bar=w_bar), rtol=1e-12, atol=1e-15)
     # a barrier pushes away from the nearer limit; τ bounds every joint's move
-    step = ik.lm_interior_step(np.zeros((6, 6)), np.zeros(6), np.full(6, 0.9), -np.ones(6), np.ones(6),
+    step = ik_limits.lm_interior_step(np.zeros((6, 6)), np.zeros(6), np.full(6, 0.9), -np.ones(6), np.ones(6),
                                W_k=W_E, w_bar=w_bar, mu=1.0)
     assert (step < 0).all() and (np.abs(step) <= 0.95 * 1.9).all()
     # the weights: rotation block × ρ, mixed blocks × √ρ
-    W = ik.lm_interior_weights(np.ones((6, 6)), 0.25)
+    W = ik_limits.interior_weights(np.ones((6, 6)), 0.25)
     np.testing.assert_allclose(W[:3, :3], 1.0)
     np.testing.assert_allclose(W[3:, 3:], 0.25)
     np.testing.assert_allclose(W[:3, 3:], 0.5)
 
 
 def test_interior_start_moves_only_starts_outside_the_band():
+    """interior_start clips into the 10⁻³ band inside finite limits and leaves other angles alone."""
     lower, upper = np.array([-1.0, -np.inf, 0.0]), np.array([1.0, np.inf, np.inf])
-    q = ik.lm_interior_start(np.array([0.3, 5.0, -2.0]), lower, upper)
+    q = ik_limits.interior_start(np.array([0.3, 5.0, -2.0]), lower, upper)
     np.testing.assert_array_equal(q, [0.3, 5.0, 1e-3])
-    q = ik.lm_interior_start(np.array([2.0, -7.0, 0.5]), lower, upper)
+    q = ik_limits.interior_start(np.array([2.0, -7.0, 0.5]), lower, upper)
     np.testing.assert_array_equal(q, [1.0 - 2e-3, -7.0, 0.5])

@@ -13,8 +13,8 @@ IK methods:
     method=..., q0=..., max_iter=..., tol=...). It takes one tolerance; we pass
     min(position_tol, rotation_tol) and record it. Joint limits are not enforced
     (the result reports within_limits; capabilities.ik_joint_limits=False).
-    The loop is reference_impl's: the time limit is passed only if solve_ik
-    accepts a `time_limit` argument, otherwise max_iter alone bounds it.
+    The loop is the lecture's, with no clock in it: max_iter alone bounds it
+    (recorded in settings_used).
   * "analytic": the closed form of the lecture for a leg (reference_impl.analytic,
     op3_leg_ik / textbook_leg_ik(side, target, tol)); offered only for robots
     that have one and only for their foot frames (spec.feet). No iteration
@@ -25,7 +25,6 @@ IK methods:
 
 from __future__ import annotations
 
-import inspect
 from collections.abc import Sequence
 
 import numpy as np
@@ -43,11 +42,9 @@ def analytic_solver(spec, batched: bool = False):
     name = ANALYTIC_SOLVERS.get(spec.name)
     if name is None:
         return None
-    try:
-        from reference_impl import analytic
-    except ImportError:
-        return None
-    return getattr(analytic, name + ("_batch" if batched else ""), None)
+    from reference_impl import analytic
+
+    return getattr(analytic, name + ("_batch" if batched else ""))
 
 
 def side_of(spec, frame: str) -> str:
@@ -132,17 +129,11 @@ class ReferenceAdapter(Adapter):
         )
 
     def _solve_iterative(self, target, frame, q0, settings: IKSettings, method: str):
-        try:
-            from reference_impl import solve_ik
-        except ImportError:  # not (yet) re-exported by the package
-            from reference_impl.ik import solve_ik
+        from reference_impl import solve_ik
 
         tol = min(settings.position_tol, settings.rotation_tol)
-        options = dict(method=method, q0=dict(zip(self.joint_names, q0)), max_iter=settings.max_iter, tol=tol)
-        used = f"tol {tol:g} (one tolerance, min of position/rotation), max_iter {settings.max_iter}"
-        if "time_limit" in inspect.signature(solve_ik).parameters:
-            options["time_limit"] = settings.time_limit
-            used += f", time limit {settings.time_limit:g} s"
-        else:
-            used += ", no time limit (reference loop)"
-        return solve_ik(self.robot, frame, target, **options), used
+        result = solve_ik(self.robot, frame, target, method=method, q0=dict(zip(self.joint_names, q0)),
+                          max_iter=settings.max_iter, tol=tol)
+        used = (f"tol {tol:g} (one tolerance, min of position/rotation), max_iter {settings.max_iter}, "
+                "no time limit (reference loop)")
+        return result, used

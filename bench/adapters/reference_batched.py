@@ -20,7 +20,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ._common import as_batch, as_pose, as_poses, as_starts, check_method, frame_list, scatter_columns
-from .base import AdapterUnavailable, Capabilities, IKOutcome, IKSettings, NotSupported
+from .base import Capabilities, IKOutcome, IKSettings, NotSupported
 from .reference import ReferenceAdapter, analytic_solver, side_of
 
 
@@ -36,17 +36,7 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
         """Every IK method here is a vectorised batch solve."""
         return self.ik_methods
 
-    @classmethod
-    def unavailable_reason(cls) -> str:
-        from reference_impl import Robot
-
-        missing = [m for m in ("forward_kinematics_batch", "jacobian_batch") if not hasattr(Robot, m)]
-        return f"not available: reference_impl.Robot has no {', '.join(missing)}" if missing else ""
-
     def __init__(self, spec):
-        reason = self.unavailable_reason()
-        if reason:
-            raise AdapterUnavailable(reason)
         super().__init__(spec)
         self.ik_methods = ("analytic",) if analytic_solver(spec, batched=True) else ()
         self._link_index = {name: i for i, name in enumerate(self.robot.link_names)}

@@ -19,12 +19,13 @@ IK methods:
     arrays of targets; tol = min(position_tol, rotation_tol); joint limits are not
     enforced (capabilities.ik_joint_limits False: success needs q inside them);
     the time limit cannot be checked inside a batched solve (recorded).
-  * "lm_interior": the same LM with limits="interior" (ik.lm_interior_step: a log
-    barrier keeps every iterate inside the joint limits; not the lecture's), and
-    "lm_fallback", limits="fallback" ("lm", then "lm_interior" from the same start
-    for the targets whose answer failed). The recursive "reference" adapter leaves
-    both out: its loops are tested equal to these (tests/test_lm_limits.py) and
-    would cost ~14 ms per solve in the IK protocol.
+  * "lm_interior": the same LM with limits=InteriorLimits() (reference_impl.ik_limits:
+    a log barrier keeps every iterate inside the joint limits; not the lecture's), and
+    "lm_fallback", limits=FallbackLimits() ("lm", then "lm_interior" from the same
+    start for the targets whose answer failed). The recursive "reference" adapter
+    leaves both out: its loops are tested equal to these (tests/test_lm_limits.py),
+    and one recursive solve of a few dozen iterations in Python would make these
+    rows cost the IK protocol many times the fast paths' time.
   * "analytic": the closed-form leg IK of reference_impl.analytic for the foot
     frames of robots that have one (spec.feet), batched.
 ik_batch solves all targets of one frame in one call (targets share the frame).
@@ -36,9 +37,17 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from reference_impl.ik_limits import FallbackLimits, InteriorLimits
+
 from ._common import as_batch, as_configuration, as_pose, frame_list, unknown_frame
 from .base import Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings, NotSupported
 from .reference import side_of
+
+# IK method -> the limits policy of reference_impl.ik_limits it passes (None: the lecture's check)
+LM_LIMITS = {"lm": None, "lm_interior": InteriorLimits(), "lm_fallback": FallbackLimits()}
+LIMITS_USED = {"lm": "joint limits not enforced",
+               "lm_interior": "joint limits: interior (log barrier, iterates stay inside)",
+               "lm_fallback": "joint limits not enforced, then interior for the failures"}
 
 
 class ReferenceFastNumpyAdapter(Adapter):
@@ -48,10 +57,6 @@ class ReferenceFastNumpyAdapter(Adapter):
     library = "humanoid-leg-kinematics-bench"
     capabilities = Capabilities(batched=True, mass=False, ik_joint_limits=False)
     ik_methods = ("lm", "lm_interior", "lm_fallback", "analytic")
-    LM_LIMITS = {"lm": "check", "lm_interior": "interior", "lm_fallback": "fallback"}  # method -> limits option
-    LIMITS_USED = {"check": "joint limits not enforced",
-                   "interior": "joint limits: interior (log barrier, iterates stay inside)",
-                   "fallback": "joint limits not enforced, then interior for the failures"}
 
     @property
     def ik_batch_methods(self) -> tuple[str, ...]:
@@ -148,10 +153,9 @@ class ReferenceFastNumpyAdapter(Adapter):
                               settings_used=used)
                     for q, ok, b in zip(Q, out.success, out.branch)]
         tol = min(settings.position_tol, settings.rotation_tol)
-        limits = self.LM_LIMITS[method]
-        out = self._lm(frame, targets, starts, tol, settings.max_iter, limits)
+        out = self._lm(frame, targets, starts, tol, settings.max_iter, LM_LIMITS[method])
         used = (f"tol {tol:g} on ‖e‖ (min of position/rotation), max_iter {settings.max_iter}, "
-                f"ik.lm_weights W_E and w̄, no time limit inside the batch, {self.LIMITS_USED[limits]}")
+                f"ik.lm_weights W_E and w̄, no time limit inside the batch, {LIMITS_USED[method]}")
         return [IKOutcome(q=q, library_success=bool(ok), iterations=int(it),
                           message=f"‖e‖ = {err:.3g} after {int(it)} iterations", settings_used=used)
                 for q, ok, it, err in zip(out.q, out.success, out.iterations, out.error_norm)]

@@ -3,12 +3,12 @@
 Import through reference_impl.fast.numba_kernels(), which turns a missing numba
 into FastPathUnavailable("not installed: numba"). The kernels compute the same
 formulas as fk_numpy.py (see layout.py), analytic_batch.py and lm_batch.py, one
-configuration (or target) at a time in a compiled loop, with choices that the
-timings motivated:
+configuration (or target) at a time in a compiled loop, with these choices (the
+benchmark's fast-path targets measure what they buy; the figures are in results/):
 
 * sin and cos of a block of 256 configurations first, by a branch-free polynomial
-  loop that the compiler vectorises (sincos below): glibc's scalar sin and cos
-  cost about half of the whole batched FK otherwise.
+  loop that the compiler vectorises (sincos below): a call of libm's scalar sin or
+  cos per joint costs as much as the rest of that joint's arithmetic.
 * a revolute joint about a coordinate axis with R̄ = I (Layout.aligned) is
   R_j = R_i · exp(ê_k q): column k of R_i is kept and the other two mix,
       R_j[:, u] = c R_i[:, u] + s R_i[:, v],   R_j[:, v] = c R_i[:, v] − s R_i[:, u]
@@ -19,10 +19,8 @@ timings motivated:
   before they write it (prefetch for write, no effect on any value): the output is
   far larger than the cache and is cold whenever anything else ran in between
   (Pinocchio's loop, in the paired timing), and without the prefetch each write miss
-  stalls the arithmetic (batched FK, OP3, 10 000 configurations, alternating with
-  Pinocchio's loop: 0.32-0.33 of Pinocchio's time without, 0.22-0.25 with; the
-  batched Jacobian 0.24 without, 0.17-0.19 with; distances of 1 to 64 rows measured
-  alike within the noise).
+  stalls the arithmetic until its line arrives; a few rows ahead are enough to hide
+  that latency (the distance is not critical).
 * float64 throughout, fastmath off (no reassociation, no contraction into FMA),
   so results stay within rounding of the recursive reference (tests: ≤ 1e-12).
 * the closed form and the rotation log are not rewritten: analytic_batch.leg_branch
@@ -45,6 +43,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic, overload, register_jitable
 
+from .. import ik_limits
 from . import analytic_batch, lm_batch
 from .layout import PRISMATIC, REVOLUTE, Layout
 
@@ -157,8 +156,8 @@ def prefetch_row(out, n):
 #
 # so the three rows are independent chains the processor overlaps.
 # Helpers take whole batch arrays and row indices (row: of SC, m: of T, n: of J),
-# never per-row views: a view or array argument per link costs reference counting that
-# was measured at several times the arithmetic of the link itself.
+# never per-row views: a view or array argument per link costs reference counting (the
+# parent array's count raised and lowered per link) that outweighs the link's arithmetic.
 @njit(**INLINE)
 def _local(C0, C1, C2, j, row, s, c):
     """Row `row` of C0 + s C1 − c C2 for link j, as three numbers."""
@@ -485,7 +484,7 @@ def leg_ik_batch(g: analytic_batch.LegConstants, targets) -> analytic_batch.Fast
 
 # -- Levenberg-Marquardt -----------------------------------------------------------------------
 _rotation_log = njit(**INLINE)(lm_batch.rotation_log)
-_faded_bias = njit(**INLINE)(lm_batch.ik.faded_bias)
+_faded_bias = njit(**INLINE)(ik_limits.faded_bias)
 
 
 @njit(**INLINE)
@@ -575,7 +574,7 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, ma
               parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
     """ik.solve_ik's loop for each target in turn (see lm_batch.py); Q holds the starts and
     receives the last iterates. interior False: ik.lm_step (the later arguments unused);
-    True: ik.lm_interior_step (limits="interior"): the rotation weights × ρ_k, damping
+    True: ik_limits.lm_interior_step (an InteriorLimits): the rotation weights × ρ_k, damping
     c·E_k + w̄_k (w̄_k = w̄·min(1, √E_k / ε), ε = bias_fade; ε = 0 keeps w̄), the barrier
     terms while μ_k ≥ μ_min, each joint at most τ of the way to its limit; Q then holds
     starts already moved inside."""
@@ -601,7 +600,7 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, ma
             # Δq = (Jᵀ W J + (E + w̄) I)⁻¹ Jᵀ W e  (ik.lm_step), or its interior form
             jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
             if interior:
-                sr = math.sqrt(rho)  # W_k = S W_E S (ik.lm_interior_weights)
+                sr = math.sqrt(rho)  # W_k = S W_E S (ik_limits.interior_weights)
                 for r in range(3, 6):
                     sw[r] = sr
                 for r in range(6):
@@ -639,12 +638,12 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, ma
 
 
 def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, tol: float = 1e-10,
-                   max_iter: int = 100, limits: str = "check") -> lm_batch.LMBatchResult:
+                   max_iter: int = 100, limits=None) -> lm_batch.LMBatchResult:
     """lm_batch.lm_batch, compiled: one target at a time, the same iterates and results
-    (limits="check", "interior" or "fallback", as lm_batch.lm_batch)."""
+    (limits None, an ik_limits.InteriorLimits or FallbackLimits, as lm_batch.lm_batch)."""
     T = np.ascontiguousarray(analytic_batch.as_targets(targets))
-    if lm_batch.ik.check_lm_limits(limits) == "fallback":
-        return lm_batch.with_fallback(lm_batch_solve, layout, link, T, q0, W_E=W_E, w_bar=w_bar, tol=tol,
+    if isinstance(lm_batch.check_limits(limits), ik_limits.FallbackLimits):
+        return lm_batch.with_fallback(lm_batch_solve, layout, link, T, q0, limits, W_E=W_E, w_bar=w_bar, tol=tol,
                                       max_iter=max_iter)
     n = len(T)
     Q = lm_batch.start_batch(layout, q0, n)
@@ -652,15 +651,14 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
     W, w = lm_batch.weights(plan, W_E, w_bar)
     converged, iterations = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.int64)
     error_norm = np.full(n, np.nan)
-    c = lm_batch.ik.LM_INTERIOR
-    interior = limits == "interior"
-    mu0 = mu_min = bias_fade = 0.0  # unused by limits="check"
+    interior = limits is not None
+    constants = (0.0,) * 8  # μ_0, μ_min, ε, ρ_0, γ, β, c, τ: unused by limits=None
     if interior:
-        mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link)
-        Q = lm_batch.interior_start(layout, plan, Q)
-    _lm_batch(T, Q, converged, iterations, error_norm, W, w, float(tol), int(max_iter), interior, mu0, mu_min,
-              bias_fade, c.rot0, c.rot_growth, c.mu_decay, c.energy, c.boundary, plan.lower, plan.upper, plan.chain,
-              plan.route, plan.target, *model(layout), layout.axis)
+        constants = (*lm_batch.interior_constants(layout, link, limits), limits.rot0, limits.rot_growth,
+                     limits.mu_decay, limits.energy, limits.boundary)
+        Q = lm_batch.start_inside(plan, Q)
+    _lm_batch(T, Q, converged, iterations, error_norm, W, w, float(tol), int(max_iter), interior, *constants,
+              plan.lower, plan.upper, plan.chain, plan.route, plan.target, *model(layout), layout.axis)
     return lm_batch.finish(layout, plan, Q, converged, iterations, error_norm)
 
 

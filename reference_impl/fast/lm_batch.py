@@ -10,16 +10,18 @@ with W_E and w̄ from ik.lm_weights (the same defaults as the reference). The
 targets advance together, one vectorised step per iteration; a target that has
 converged (or failed) is frozen and leaves the active set. At the end q is
 wrapped as ik.wrap_revolute does, and success = converged AND finite AND within
-the joint limits, as in ik._result.
+the joint limits, as in ik.make_result.
 
 with_restarts is a variant the reference does not have: the targets that failed
 start again from random configurations inside the limits (TRAC-IK style).
 
-limits="interior" is the reference's opt-in joint-limit-aware LM (ik.lm_interior_step:
-log barrier with a decreasing weight μ_k, rotation weights ramped by ρ_k, damping
-c·E_k + w̄_k with the bias w̄ faded near the target (ik.faded_bias), each joint at
-most τ of the way to its limit per step; the start moved inside by
-ik.lm_interior_start), batched the same way. Every target starts at
+limits takes the reference's limits policies (reference_impl.ik_limits), the same objects
+as solve_ik(..., method="lm", limits=...): None, the lecture's check afterwards;
+InteriorLimits(...), the joint-limit-aware LM (ik_limits.lm_interior_step: log barrier
+with a decreasing weight μ_k, rotation weights ramped by ρ_k, damping c·E_k + w̄_k with
+the bias w̄ faded near the target, each joint at most τ of the way to its limit per
+step; the start moved inside by ik_limits.interior_start), batched the same way;
+FallbackLimits(...), the two in turn (with_fallback). Every target starts at
 iteration 0 together, so μ_k and ρ_k are shared scalars of the iteration.
 """
 
@@ -31,6 +33,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import ik
+from ..ik_limits import (FallbackLimits, InteriorConstants, InteriorLimits, faded_bias, interior_start,
+                         interior_weights)
 from .analytic_batch import as_targets, select
 from .fk_numpy import PRISMATIC, propagate, world_axes
 from .layout import REVOLUTE, Layout
@@ -162,37 +166,47 @@ def _route_jacobian(layout: Layout, p, R, target: int, route: np.ndarray) -> np.
     return J
 
 
+def check_limits(limits):
+    """limits itself if the batched paths implement it: None (the lecture's check
+    afterwards), an ik_limits.InteriorLimits or an ik_limits.FallbackLimits; else ValueError."""
+    if limits is None or isinstance(limits, (InteriorLimits, FallbackLimits)):
+        return limits
+    raise ValueError(f"limits must be None (the lecture's check afterwards), InteriorLimits(...) or "
+                     f"FallbackLimits(...) of reference_impl.ik_limits, got {limits!r}")
+
+
 @lru_cache(maxsize=64)
-def interior_constants(layout: Layout, link: str) -> ik.InteriorConstants:
-    """(μ_0, μ_min, ε) of limits="interior", ik.lm_interior_constants."""
-    return ik.lm_interior_constants(layout.robot, link)
+def interior_constants(layout: Layout, link: str, limits: InteriorLimits) -> InteriorConstants:
+    """(μ_0, μ_min, ε) of limits for link: InteriorLimits.scaled, once per (layout, link, limits)."""
+    return limits.scaled(layout.robot, link)
 
 
-def interior_start(layout: Layout, plan: LMPlan, Q: np.ndarray) -> np.ndarray:
-    """Q with the route columns moved strictly inside the limits (ik.lm_interior_start), in place."""
-    Q[:, plan.columns] = ik.lm_interior_start(Q[:, plan.columns], plan.lower, plan.upper)
+def start_inside(plan: LMPlan, Q: np.ndarray) -> np.ndarray:
+    """Q with the route columns moved strictly inside the limits (ik_limits.interior_start), in place."""
+    Q[:, plan.columns] = interior_start(Q[:, plan.columns], plan.lower, plan.upper)
     return Q
 
 
 def lm_batch(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, tol: float = 1e-10,
-             max_iter: int = 100, limits: str = "check") -> LMBatchResult:
+             max_iter: int = 100, limits=None) -> LMBatchResult:
     """LM from q0 ((dof,) or (N, dof)) to each target pose (N, 4, 4) of link, batched.
 
-    limits="check" (default): ik.solve_ik's "lm"; limits="interior": its joint-limit-aware
-    variant (ik.lm_interior_step), see the module docstring; limits="fallback": the two
-    in turn (with_fallback)."""
+    limits: None (default), ik.solve_ik's "lm"; an ik_limits.InteriorLimits, its
+    joint-limit-aware variant; an ik_limits.FallbackLimits, the two in turn
+    (with_fallback); see the module docstring."""
     T = as_targets(targets)
-    if ik.check_lm_limits(limits) == "fallback":
-        return with_fallback(lm_batch, layout, link, T, q0, W_E=W_E, w_bar=w_bar, tol=tol, max_iter=max_iter)
+    if isinstance(check_limits(limits), FallbackLimits):
+        return with_fallback(lm_batch, layout, link, T, q0, limits, W_E=W_E, w_bar=w_bar, tol=tol,
+                             max_iter=max_iter)
     plan = lm_plan(layout, link)
     W, w_bar = weights(plan, W_E, w_bar)
     Q = start_batch(layout, q0, len(T))
-    if limits == "interior":
-        Q = interior_start(layout, plan, Q)
-        step = _interior_step(plan, W, w_bar, ik.lm_interior_schedule(layout.robot, link, max_iter),
-                              interior_constants(layout, link).bias_fade)
-    else:
+    if limits is None:
         step = partial(_lm_step, W, w_bar)
+    else:
+        Q = start_inside(plan, Q)
+        step = _interior_step(plan, W, w_bar, limits, limits.schedule(layout.robot, link, max_iter),
+                              interior_constants(layout, link, limits).bias_fade)
     return _iterate(layout, plan, T, Q, tol, max_iter, step)
 
 
@@ -210,14 +224,15 @@ def _lm_step(W, w_bar, iteration, J, e, q):
     return np.linalg.solve(H, g[..., None])[..., 0]
 
 
-def _interior_step(plan: LMPlan, W_E, w_bar, schedule, bias_fade: float):
-    """ik.lm_interior_step batched, with (ρ_k, μ_k) = schedule[iteration] and ε = bias_fade."""
-    c, tau, lower, upper = ik.LM_INTERIOR.energy, ik.LM_INTERIOR.boundary, plan.lower, plan.upper
+def _interior_step(plan: LMPlan, W_E, w_bar, limits: InteriorLimits, schedule, bias_fade: float):
+    """ik_limits.lm_interior_step batched, with (ρ_k, μ_k) = schedule[iteration], ε = bias_fade
+    and limits' c and τ."""
+    c, tau, lower, upper = limits.energy, limits.boundary, plan.lower, plan.upper
 
     def step(iteration, J, e, q):
         rho, mu = schedule[iteration]
-        JWJ, g, E = _normal_equations(ik.lm_interior_weights(W_E, rho), J, e)
-        H = JWJ + (c * E + ik.faded_bias(w_bar, E, bias_fade))[:, None, None] * np.eye(J.shape[1])
+        JWJ, g, E = _normal_equations(interior_weights(W_E, rho), J, e)
+        H = JWJ + (c * E + faded_bias(w_bar, E, bias_fade))[:, None, None] * np.eye(J.shape[1])
         du, dl = upper - q, q - lower
         if mu > 0.0:  # the barrier terms
             H = H + (mu * (1.0 / (du * du) + 1.0 / (dl * dl)))[:, :, None] * np.eye(J.shape[1])
@@ -230,7 +245,7 @@ def _interior_step(plan: LMPlan, W_E, w_bar, schedule, bias_fade: float):
 
 
 def _iterate(layout: Layout, plan: LMPlan, T, Q, tol: float, max_iter: int, step) -> LMBatchResult:
-    """ik._iterate for all targets at once: step(iteration, J (6, k, n), e (6, n), q (n, k))
+    """ik.iterate for all targets at once: step(iteration, J (6, k, n), e (6, n), q (n, k))
     -> Δq (n, k) for the active targets; a converged or failed target leaves the set."""
     n = len(T)
     target, chain, route, columns = plan.target, plan.chain, plan.route, plan.columns
@@ -263,19 +278,20 @@ def _iterate(layout: Layout, plan: LMPlan, T, Q, tol: float, max_iter: int, step
     return finish(layout, plan, Q, converged, iterations, error_norm)
 
 
-def with_fallback(solve, layout: Layout, link: str, targets, q0, **options) -> LMBatchResult:
-    """limits="fallback" of ik.solve_ik for a batch: solve (lm_batch, or the compiled
-    kernels_numba.lm_batch_solve) with limits="check" from q0, then with
-    limits="interior" from the same starts for the targets whose answer failed;
+def with_fallback(solve, layout: Layout, link: str, targets, q0, fallback: FallbackLimits,
+                  **options) -> LMBatchResult:
+    """ik_limits.FallbackLimits for a batch: solve (lm_batch, or the compiled
+    kernels_numba.lm_batch_solve) with limits=None from q0, then with
+    limits=fallback.interior from the same starts for the targets whose answer failed;
     iterations counts both runs."""
     T = as_targets(targets)
     Q0 = start_batch(layout, q0, len(T))
-    first = solve(layout, link, T, Q0, limits="check", **options)
+    first = solve(layout, link, T, Q0, **options)
     todo = np.flatnonzero(~first.success)
     if not len(todo):
         return first
     fields = [np.array(f) for f in first]
-    _replace_rows(fields, todo, solve(layout, link, T[todo], Q0[todo], limits="interior", **options))
+    _replace_rows(fields, todo, solve(layout, link, T[todo], Q0[todo], limits=fallback.interior, **options))
     result = LMBatchResult(*fields)
     result.iterations[todo] += first.iterations[todo]
     return result
@@ -321,7 +337,7 @@ def with_restarts(solve, layout: Layout, link: str, targets, q0, restarts: int, 
 
 
 def finish(layout: Layout, plan: LMPlan, Q, converged, iterations, error_norm) -> LMBatchResult:
-    """Wrap q as ik.wrap_revolute and judge it as ik._result: success = converged AND
+    """Wrap q as ik.wrap_revolute and judge it as ik.make_result: success = converged AND
     finite AND the route joints within their limits."""
     Q = wrap_revolute(layout, Q)
     qr = Q[:, plan.columns]
