@@ -93,6 +93,7 @@ def _batch_paths(nb=None):
 
 # -- layout ---------------------------------------------------------------------------------
 def test_layout_compiles_from_robot_spec_or_path():
+    """A Layout from a Robot, a RobotSpec or a path has the robot's links, joints and routes."""
     for source in (ROBOT, OP3, OP3.urdf, str(OP3.urdf)):
         layout = compile_layout(source)
         assert layout.link_names == tuple(ROBOT.link_names) and layout.joint_names == tuple(ROBOT.joint_names)
@@ -107,6 +108,7 @@ def test_layout_compiles_from_robot_spec_or_path():
 
 
 def test_layout_rodrigues_matrices_give_the_joint_rotation(general):
+    """C0 + sin q C1 − cos q C2 is R̄ exp(â q) for a tilted axis with an origin rotation."""
     robot, layout = general
     j = robot.link_index("a")
     link = robot.links[j]
@@ -117,6 +119,7 @@ def test_layout_rodrigues_matrices_give_the_joint_rotation(general):
 
 
 def test_bad_batches_are_rejected():
+    """A badly shaped or non-finite Q and an unknown link are ValueErrors."""
     with pytest.raises(ValueError, match="shape"):
         fk_numpy.fk_batch(LAYOUT, np.zeros((3, 5)))
     Q = np.zeros((2, LAYOUT.dof))
@@ -131,6 +134,7 @@ def test_bad_batches_are_rejected():
 @pytest.mark.parametrize("n", [1, 1000])
 @pytest.mark.parametrize("path", ["numpy", "numba"])
 def test_fk_of_every_link_equals_the_recursion(path, n, request):
+    """Batched FK of every link equals the recursive reference to 1e-12."""
     kernels = request.getfixturevalue("nb") if path == "numba" else None
     fk = _batch_paths(kernels)[path][0]
     Q = random_q(n, seed=n)
@@ -144,6 +148,7 @@ def test_fk_of_every_link_equals_the_recursion(path, n, request):
 @pytest.mark.parametrize("n", [1, 1000])
 @pytest.mark.parametrize("path", ["numpy", "numba"])
 def test_sole_jacobians_equal_the_recursion(path, n, request):
+    """Batched sole Jacobians equal the recursive reference to 1e-12."""
     kernels = request.getfixturevalue("nb") if path == "numba" else None
     jacobian = _batch_paths(kernels)[path][1]
     Q = random_q(n, seed=n + 1)
@@ -153,6 +158,7 @@ def test_sole_jacobians_equal_the_recursion(path, n, request):
 
 @pytest.mark.parametrize("path", ["numpy", "numba"])
 def test_every_joint_kind_equals_the_recursion(path, general, request):
+    """Revolute (tilted), prismatic, continuous and fixed joints: FK and Jacobians equal the recursion."""
     kernels = request.getfixturevalue("nb") if path == "numba" else None
     robot, layout = general
     fk, jacobian = _batch_paths(kernels)[path]
@@ -167,6 +173,7 @@ def test_every_joint_kind_equals_the_recursion(path, general, request):
 
 @pytest.mark.parametrize("path", ["numpy", "numba"])
 def test_out_buffers_are_reused(path, request):
+    """out= writes into the given arrays (same values); a wrong-sized out is a ValueError."""
     kernels = request.getfixturevalue("nb") if path == "numba" else None
     fk, jacobian = _batch_paths(kernels)[path]
     Q1, Q2 = random_q(50, seed=5), random_q(50, seed=6)
@@ -205,6 +212,7 @@ def test_output_prefetch_changes_nothing(nb):
 
 
 def test_selected_links_are_the_same_poses(nb):
+    """fk_batch(links=...) returns exactly those links' poses of the full FK."""
     Q = random_q(300, seed=17)
     p_all, R_all = nb.fk_batch(LAYOUT, Q)
     links = ["r_leg_end", "l_knee_link", "l_leg_end"]
@@ -217,6 +225,7 @@ def test_selected_links_are_the_same_poses(nb):
 
 
 def test_single_call_equals_the_recursion(nb):
+    """SingleCall's FK and Jacobian equal the recursive reference to 1e-12."""
     Q = random_q(100, seed=7)
     p_ref, R_ref = recursive_poses(ROBOT, Q)
     for foot in OP3.feet.values():
@@ -231,6 +240,7 @@ def test_single_call_equals_the_recursion(nb):
 
 
 def test_compiled_sincos_matches_libm(nb):
+    """The compiled sincos is within 3e-16 of libm, and falls back to libm past its range."""
     rng = np.random.default_rng(8)
     x = np.concatenate([rng.uniform(-10, 10, 10_000), rng.uniform(-1e5, 1e5, 1000),
                         [0.0, -0.0, np.pi / 2, np.pi, -np.pi, 3 * np.pi / 4, 1e-300, 5e-324]])
@@ -247,6 +257,7 @@ def test_compiled_sincos_matches_libm(nb):
 
 
 def test_numpy_sincos_matches_numpy():
+    """fk_numpy.sincos is within 1e-15 of numpy's sin and cos."""
     x = np.concatenate([np.random.default_rng(9).uniform(-7, 7, 10_000), [np.pi, -np.pi, 0.0]])
     s, c = fk_numpy.sincos(x)
     np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=1e-15)
@@ -269,6 +280,7 @@ def _leg_constants(side):
 
 @pytest.mark.parametrize("path", ["numpy", "numba"])
 def test_closed_form_batch_equals_analytic(path, leg_targets, request):
+    """The batched closed form picks analytic's branches and angles, and round-trips through FK."""
     solve = request.getfixturevalue("nb").leg_ik_batch if path == "numba" else analytic_batch.leg_ik_batch
     reachable, unreachable = leg_targets
     for parity, (side, foot) in enumerate(OP3.feet.items()):
@@ -291,6 +303,7 @@ def test_closed_form_batch_equals_analytic(path, leg_targets, request):
 
 
 def test_closed_form_rejects_bad_targets():
+    """A badly shaped or non-finite target is a ValueError naming its index."""
     with pytest.raises(ValueError, match="shape"):
         analytic_batch.leg_ik_batch(_leg_constants("left"), np.eye(4))
     T = np.tile(np.eye(4), (2, 1, 1))
@@ -301,6 +314,7 @@ def test_closed_form_rejects_bad_targets():
 
 # -- batched LM ---------------------------------------------------------------------------------
 def test_rotation_log_elementwise_equals_the_lecture():
+    """lm_batch.rotation_log equals rotation.rotation_log, near 0 and π included."""
     rng = np.random.default_rng(12)
     axes = rng.normal(size=(300, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)
@@ -312,6 +326,7 @@ def test_rotation_log_elementwise_equals_the_lecture():
 
 
 def test_wrap_revolute_batch_equals_ik():
+    """lm_batch.wrap_revolute equals ik.wrap_revolute row by row."""
     Q = random_q(200, seed=13) + np.random.default_rng(14).integers(-3, 4, (200, LAYOUT.dof)) * 2 * np.pi
     np.testing.assert_allclose(lm_batch.wrap_revolute(LAYOUT, Q), [wrap_revolute(ROBOT, q) for q in Q], atol=1e-12)
 
@@ -333,6 +348,7 @@ def lm_reference(lm_sample):
 
 @pytest.mark.parametrize("path", ["numpy", "numba"])
 def test_batched_lm_equals_the_reference_lm(path, lm_sample, lm_reference, request):
+    """Batched LM (numpy, numba) gives the reference LM's flags, iterations and q."""
     solve = request.getfixturevalue("nb").lm_batch_solve if path == "numba" else lm_batch.lm_batch
     T, q0 = lm_sample
     out = solve(LAYOUT, "l_leg_end", T, q0, tol=1e-10, max_iter=100)
@@ -350,6 +366,7 @@ def test_batched_lm_equals_the_reference_lm(path, lm_sample, lm_reference, reque
 
 
 def test_lm_restarts_only_retry_failures(nb, lm_sample):
+    """with_restarts keeps first-start successes and never loses one."""
     T, q0 = lm_sample
     single = nb.lm_batch_solve(LAYOUT, "l_leg_end", T, q0)
     out, starts = lm_batch.with_restarts(nb.lm_batch_solve, LAYOUT, "l_leg_end", T, q0, restarts=5, seed=1)
@@ -360,6 +377,7 @@ def test_lm_restarts_only_retry_failures(nb, lm_sample):
 
 # -- without numba -----------------------------------------------------------------------------
 def test_without_numba_the_compiled_path_says_not_installed(monkeypatch):
+    """Without numba: 'not installed: numba' from the kernels and the adapter; numpy still works."""
     monkeypatch.setitem(sys.modules, "numba", None)  # makes `import numba` fail
     monkeypatch.delitem(sys.modules, "reference_impl.fast.kernels_numba", raising=False)
     with pytest.raises(FastPathUnavailable, match="not installed: numba"):
@@ -380,6 +398,7 @@ def test_without_numba_the_compiled_path_says_not_installed(monkeypatch):
 # -- adapters -------------------------------------------------------------------------------------
 @pytest.mark.parametrize("path", ["numpy", "numba"])
 def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
+    """The fast adapters' FK, Jacobians and IK methods agree with the reference's."""
     from bench.adapters.base import IKSettings
     from bench.adapters.reference import ReferenceAdapter
     from bench.adapters.reference_fast import ReferenceFastNumbaAdapter, ReferenceFastNumpyAdapter
@@ -409,7 +428,7 @@ def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
             assert outcome.library_success == ref.library_success
             if ref.library_success:
                 np.testing.assert_allclose(outcome.q, ref.q, rtol=0, atol=1e-9)
-    # "lm_interior" is the reference's solve_ik(..., method="lm", limits=InteriorLimits()), "lm_fallback" FallbackLimits()
+    # "lm_interior" is solve_ik(..., method="lm", limits=InteriorLimits()), "lm_fallback" FallbackLimits()
     from reference_impl import load_robot, solve_ik
     from reference_impl.ik_limits import FallbackLimits, InteriorLimits
 
@@ -423,6 +442,7 @@ def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
 
 # -- the measurement module (no timings run here) -----------------------------------------------
 def test_fast_targets_rows_judge_ratios_and_absolute_targets():
+    """fast_targets.Rows judges ratio and absolute targets and renders misses."""
     from bench.fast_targets import COLUMNS, Rows, markdown
 
     rows = Rows("test cpu")

@@ -45,15 +45,15 @@ def solved(op3, targets, nominal):
 
 
 def test_newton_and_lm_reach_99_percent(solved, targets):
-    """≥ 99 % of the targets reached (‖err‖ < 1e-10 within 100 iterations).
+    """Newton (η = 0.5) and LM reach ≥ 99 % of the targets (‖err‖ < 1e-10 in 100 iterations).
 
     "Reached" is converged. Success also needs the joint limits, and a solver started
     at the nominal pose may converge to another of the leg's 8 IK branches, outside the
     limits, though an in-limit one exists (the target was made by one): Newton's long
-    first steps scatter it over all 8. Measured with this seed: Newton η = 0.5 reaches
-    99.8 %, 64 % within limits, 35 iterations median; LM reaches 99.6 %, 95 % within
-    limits, 10 iterations median. (Newton with the lecture's η = 1 reaches 96.6 %,
-    37 % within limits: its full steps from far away overshoot into wild angles.)
+    first steps scatter it over all 8, hence the lower bound on its success (≥ 60 %)
+    than on LM's (≥ 90 %). The lecture's η = 1 is not tested here: its full steps from
+    far away overshoot into wild angles (examples/03_newton_vs_lm.py shows undamped steps). The
+    rates and iteration counts are printed (pytest -s).
     """
     stats = {}
     for method, results in solved.items():
@@ -75,8 +75,8 @@ def test_newton_and_lm_reach_99_percent(solved, targets):
 def test_numerical_answers_are_closed_form_branches(solved, targets):
     """Where both succeed: the same sole pose (both ≤ 1e-10 from the target), and the
     numerical q is one of the closed form's in-limit solutions, to 1e-5 rad: at
-    ‖err‖ < 1e-10 the angles are known to ‖err‖/σ_min, up to 1.3e-6 rad measured near a
-    straight knee (where the two knee branches are only 1.7e-3 rad apart). It is the
+    ‖err‖ < 1e-10 the angles are known to ‖err‖/σ_min, which near a straight knee is far
+    above rounding (and the two knee branches there lie close together). It is the
     closed form's preferred branch in most cases, not all: where two branches are
     within the limits, the iteration's start decides."""
     by_side = {side: [n for n, (s, _) in enumerate(targets) if s == side] for side in ("left", "right")}
@@ -116,6 +116,7 @@ def test_local_convergence(op3, nominal, method, max_iterations):
 
 
 def test_robot_is_left_at_the_solution(op3, nominal):
+    """The solver leaves the robot at the returned q with FK current; the other leg untouched."""
     q_goal = nominal + 0.1
     target = sole_target(op3, "left", q_goal)
     res = solve_ik(op3, "l_leg_end", target, q0=nominal)
@@ -127,6 +128,7 @@ def test_robot_is_left_at_the_solution(op3, nominal):
 
 
 def test_q0_forms_agree(op3, nominal):
+    """q0 as a full array, a dict, a route-order array or None (current state) gives the same answer."""
     target = sole_target(op3, "left", nominal + 0.1)
     route = op3.route_joints("l_leg_end")
     forms = [nominal, {j: nominal[op3.joint_index(j)] for j in route},
@@ -173,6 +175,7 @@ def test_lm_weights_from_geometry():
 
 
 def test_options_override_defaults(op3, nominal):
+    """W_E, w_bar and damping options replace the defaults (and change the iterations)."""
     target = sole_target(op3, "left", nominal + 0.2)
     kajita = solve_ik(op3, "l_leg_end", target, method="lm", q0=nominal,
                       W_E=[1 / 0.3] * 3 + [1 / (2 * np.pi)] * 3, w_bar=0.002)
@@ -192,11 +195,13 @@ def test_options_override_defaults(op3, nominal):
     ("pose", "4×4"),
 ])
 def test_bad_target(op3, target, match):
+    """A non-finite, non-orthonormal, reflecting, badly shaped target is a ValueError naming the problem."""
     with pytest.raises(ValueError, match=match):
         solve_ik(op3, "l_leg_end", target)
 
 
 def test_bad_link_method_options_and_q0(op3):
+    """An unknown link, method or option, a bad q0, W_E or max_iter is a ValueError naming it."""
     T = np.eye(4)
     with pytest.raises(ValueError, match="unknown link 'l_toe'"):
         solve_ik(op3, "l_toe", T)
@@ -236,6 +241,7 @@ def test_singular_jjt_is_a_failure_not_an_exception(op3):
 
 
 def test_non_finite_step_is_a_failure_not_an_exception(op3, nominal):
+    """A non-finite step ends the solve as a failure at the last finite iterate."""
     target = sole_target(op3, "left", nominal + 0.2)
     res = solve_ik(op3, "l_leg_end", target, method="newton", q0=nominal, step=np.inf)
     assert not res.success and not res.converged and "non-finite" in res.message

@@ -16,7 +16,7 @@ Modules:
   layout          Layout: per-link arrays (parent, b, C0 = R̄(I+K²), C1 = R̄K, C2 = R̄K², ...)
   fk_numpy        batched FK and Jacobians, numpy, structure-of-arrays
   analytic_batch  batched closed-form leg IK (analytic.py's formulas, one branch at a time)
-  lm_batch        batched Levenberg-Marquardt (ik.py's "lm"), numpy
+  lm_batch        batched Levenberg-Marquardt (ik.py's "lm", ik_limits' policies), numpy
   kernels_numba   optional compiled kernels of all of the above (numba, single thread)
 """
 
