@@ -400,7 +400,7 @@ def run_ik_protocol(
         try:
             methods = tuple(getattr(runner.worker.adapter, "ik_methods", ()))
             if not methods:
-                status_rows.append(_status_row(name, runner.version, robot_name, "not supported: no IK"))
+                status_rows.append(_status_row(name, runner.version, robot_name, runner.worker.adapter.ik_unsupported))
             for method_rank, method in enumerate(methods, 1):
                 solved = 0
                 for workload, policy, profile in groups:

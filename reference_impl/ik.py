@@ -104,7 +104,7 @@ METHODS = {"newton": newton_step, "lm": lm_step, "dls": dls_step}
 # -- the loop --------------------------------------------------------------------------
 def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
              max_iter: int = 100, tol: float = 1e-10, wrap_angles: bool = True,
-             limits=None, **method_options) -> IKResult:
+             limits=None, orientation: bool = True, **method_options) -> IKResult:
     """Pose of link (in the root frame) → joint angles of route_joints(link).
 
     The lecture's calcInverseKinematics (see the module docstring); method picks
@@ -118,6 +118,11 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
     lecture's). A policy has .method (the method it serves) and .solve(robot, link,
     target, *, max_iter, tol, wrap_angles, **options) -> IKResult, called with the
     robot at the start and the method's options.
+
+    orientation=False: a position target (for a leg of fewer than six joints, which
+    cannot reach every orientation): the loop keeps the position rows only,
+    err = Δp and J = J_v (3 × k; for LM W_E's position block), and converges on
+    ‖Δp‖ < tol; the rotation error is still reported.
 
     success = converged (‖err‖ < tol) AND finite AND within the joint limits;
     position_error and rotation_error are recomputed by forward kinematics from the
@@ -136,37 +141,43 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
     if not tol > 0:
         raise ValueError(f"tol must be positive, got {tol!r}")
     _check_limits_policy(limits, method)
+    if limits is not None and not orientation:
+        raise ValueError(f"{type(limits).__name__}: position-only targets are not supported by limits policies")
     robot.set_joint_angles(start_vector(robot, link, q0))
     if limits is not None:
         return limits.solve(robot, link, target, max_iter=int(max_iter), tol=tol, wrap_angles=wrap_angles,
                             **options)
     step = METHODS[method]
+    rows = slice(None) if orientation else slice(0, 3)
+    if method == "lm" and not orientation:
+        options["W_E"] = options["W_E"][rows, rows]
     iterations, converged, message = iterate(
         robot, link, target, lambda J, err, q, iteration: step(J, err, **options), int(max_iter), tol,
-        step.__name__)
+        step.__name__, rows)
     return make_result(robot, link, target, method, iterations, converged, message, wrap_angles)
 
 
 def iterate(robot, link: str, target: np.ndarray, step: Callable, max_iter: int, tol: float,
-            step_name: str) -> tuple[int, bool, str]:
+            step_name: str, rows: slice = slice(None)) -> tuple[int, bool, str]:
     """The loop of the module docstring from the robot's current state.
 
     step(J, err, q, iteration) -> Δq, q the route angles (route_joints order), for
-    steps that need them (the joint-limit policies); step_name names it in messages.
+    steps that need them (the joint-limit policies); step_name names it in messages;
+    rows: the rows of err and J the loop uses (slice(0, 3): position only).
     Returns (iterations, converged, failure message or "").
     """
     columns = [robot.joint_index(j) for j in robot.route_joints(link)]
     q = robot.joint_angles()
     robot.forward_kinematics()
     for iteration in range(max_iter + 1):
-        err = calc_vw_err(target, robot.transform(link))
+        err = calc_vw_err(target, robot.transform(link))[rows]
         if np.linalg.norm(err) < tol:
             return iteration, True, ""
         if iteration == max_iter:
             break
         try:
             with np.errstate(all="ignore"):
-                dq = step(robot.jacobian(link), err, q[columns], iteration)
+                dq = step(robot.jacobian(link)[rows], err, q[columns], iteration)
         except np.linalg.LinAlgError:
             return iteration, False, f"singular matrix in the {step_name} at iteration {iteration}"
         q_next = q.copy()

@@ -370,3 +370,21 @@ def test_peers_agree_with_the_reference(op3, sample, solve, fk_tol, at_least):
         worst_fk = max(worst_fk, np.abs(reference_pose(op3, q) - pose).max())
     print(f"  peer pose vs reference pose {worst_pose:.1e}, our FK at peer q vs peer FK {worst_fk:.1e}")
     assert worst_pose <= max(1e-9, fk_tol) and worst_fk <= fk_tol
+
+
+@pytest.mark.parametrize("method", ["newton", "lm", "dls"])
+def test_position_only_targets_on_a_three_joint_leg(tmp_path, method):
+    """orientation=False: a 3-joint leg reaches the sole position of a random in-limit posture (Δp only)."""
+    from urdf_builder import THREE, biped, write
+
+    robot = load_robot(write(tmp_path, "pointfoot", biped(THREE)))
+    q_goal = np.zeros(robot.dof)
+    q_goal[[robot.joint_index(j) for j in ("l_joint0", "l_joint1", "l_joint2")]] = (0.2, -0.4, 0.9)
+    robot.forward_kinematics(q_goal)
+    target = robot.transform("l_sole")
+    target[:3, :3] = np.eye(3)  # an orientation the leg cannot have: ignored for a position target
+    start = {"l_joint1": -0.2, "l_joint2": 0.5}
+    res = solve_ik(robot, "l_sole", target, method=method, q0=start, orientation=False)
+    assert res.success and res.position_error < 1e-10 and res.rotation_error > 0.1
+    full = solve_ik(robot, "l_sole", target, method=method, q0=start)
+    assert not full.success  # the full pose is out of reach of three joints

@@ -80,6 +80,8 @@ class Adapter(ABC):
     # methods whose ik_batch is a native batch solver (not the loop below): the IK
     # protocol hands those all targets of a frame in one call
     ik_batch_methods: tuple[str, ...] = ()
+    # why ik_methods is empty for this robot (the IK tables' status), when it is
+    ik_unsupported: str = "not supported: no IK"
 
     def __init__(self, spec):
         self.spec = spec

@@ -122,9 +122,10 @@ class ReferenceAdapter(Adapter):
     def _solve_iterative(self, target, frame, q0, settings: IKSettings, method: str):
         from reference_impl import solve_ik
 
-        tol = min(settings.position_tol, settings.rotation_tol)
+        tol = min(settings.position_tol, settings.rotation_tol) if settings.orientation else settings.position_tol
         result = solve_ik(self.robot, frame, target, method=method, q0=dict(zip(self.joint_names, q0)),
-                          max_iter=settings.max_iter, tol=tol)
+                          max_iter=settings.max_iter, tol=tol, orientation=settings.orientation)
         used = (f"tol {tol:g} (one tolerance, min of position/rotation), max_iter {settings.max_iter}, "
-                "no time limit (reference loop)")
+                "no time limit (reference loop)") if settings.orientation else (
+                f"position only: tol {tol:g} on |Δp|, max_iter {settings.max_iter}, no time limit (reference loop)")
         return result, used

@@ -41,7 +41,8 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
 
     def __init__(self, spec):
         super().__init__(spec)
-        self.ik_methods = () if closed_form_unavailable(spec.name) else ("analytic",)
+        self.ik_unsupported = closed_form_unavailable(spec.name)  # its only IK is the closed form
+        self.ik_methods = () if self.ik_unsupported else ("analytic",)
         self._link_index = {name: i for i, name in enumerate(self.robot.link_names)}
 
     # -- kinematics ---------------------------------------------------------------------

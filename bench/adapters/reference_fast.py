@@ -78,6 +78,10 @@ class ReferenceFastNumpyAdapter(Adapter):
         self._legs: dict[str, object] = {}
         if not self._has_closed_form():
             self.ik_methods = ("lm", "lm_interior", "lm_fallback")
+        if not all(spec.full_pose(side) for side in spec.feet):
+            # the batched LM kernels solve 6-D pose errors; a shorter leg's targets are positions
+            self.ik_methods = ()
+            self.ik_unsupported = "not supported: the batched LM solves 6-D poses, this robot's legs take positions"
 
     # -- backend hooks (the numba adapter overrides these) ---------------------------------
     def _fk_batch(self, Q):
