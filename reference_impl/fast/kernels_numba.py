@@ -26,9 +26,11 @@ benchmark's fast-path targets measure what they buy; the figures are in results/
 * the closed form and the rotation log are not rewritten: analytic_batch.leg_branch
   and lm_batch.rotation_log are compiled as they are (numpy runs them on arrays).
 
-Compiled per process (cache=False): the package may be installed read-only,
-and the first-call compile time is then the same in every run; the benchmark
-reports it on its own row (compile_all) and never inside a timing. Nothing
+Compiled on first call and cached on disk (cache=True: numba keeps the machine
+code in __pycache__ beside this file, or in its user-wide cache folder where the
+package is read-only), so a process after the first loads instead of compiling;
+the benchmark reports the first call's time (a compile or a cache load) on its own
+row (compile_all) and never inside a timing. Nothing
 here uses threads (no parallel=True): every kernel runs on one core.
 """
 
@@ -47,7 +49,7 @@ from .. import ik_limits
 from . import analytic_batch, lm_batch
 from .layout import PRISMATIC, REVOLUTE, Layout
 
-JIT = dict(cache=False, fastmath=False, nogil=True, error_model="numpy")
+JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
 INLINE = dict(JIT, inline="always")  # helpers: inlined into the kernels (a call per link costs more than the link)
 
 # -- sin and cos ---------------------------------------------------------------------------
