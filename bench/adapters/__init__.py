@@ -17,12 +17,15 @@ from pathlib import Path
 
 from .base import (Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings,
                    NotSupported)
+from .mink_adapter import MinkAdapter
+from .pink_adapter import PinkAdapter
 from .pinocchio_adapter import PinocchioAdapter
 from .placo_adapter import PlacoAdapter
 from .pytorch_kinematics_adapter import PytorchKinematicsAdapter, PytorchKinematicsCudaAdapter
 from .reference import ReferenceAdapter
 from .reference_batched import ReferenceBatchedAdapter
 from .reference_fast import ReferenceFastNumbaAdapter, ReferenceFastNumpyAdapter
+from .roboticstoolbox_adapter import RoboticsToolboxAdapter
 
 ADAPTERS: dict[str, type[Adapter]] = {
     "reference": ReferenceAdapter,
@@ -33,6 +36,9 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "placo": PlacoAdapter,
     "pytorch_kinematics_cpu": PytorchKinematicsAdapter,
     "pytorch_kinematics_cuda": PytorchKinematicsCudaAdapter,
+    "pink": PinkAdapter,
+    "mink": MinkAdapter,
+    "roboticstoolbox": RoboticsToolboxAdapter,
 }
 
 

@@ -6,6 +6,11 @@
 * as_configuration / as_batch / as_pose: input validation with clear errors.
 * pose_error / rotation_angles: position distance and the angle of R_aᵀR_b.
 * IKClock: the stopping rule of an IK loop that is ours (max_iter and time limit).
+* IKTrace: what stopped an IK loop of ours, in words (stalled at a joint limit,
+  still converging, ...), for IKOutcome.message.
+* iterate_to_target: the IK loop of ours around one library step (PlaCo, pink, mink).
+* geometry_free_urdf: URDF text with <visual>/<collision> removed (kinematics and
+  inertia only), for libraries that try to load every mesh.
 """
 
 from __future__ import annotations
@@ -46,16 +51,28 @@ def import_reason(module: str, dist: str | None = None) -> str:
 
 
 @lru_cache(maxsize=None)
-def _reference_joint_names(urdf: str, mtime: float) -> tuple[str, ...]:
+def _reference_joints(urdf: str, mtime: float) -> tuple[tuple[str, ...], np.ndarray, np.ndarray]:
     from reference_impl import load_robot
 
-    return tuple(load_robot(urdf).joint_names)
+    robot = load_robot(urdf)
+    lower, upper = robot.joint_limits
+    return tuple(robot.joint_names), np.array(lower, dtype=float), np.array(upper, dtype=float)
+
+
+def _reference_joints_of(spec):
+    path = Path(spec.urdf)
+    return _reference_joints(str(path), path.stat().st_mtime)
 
 
 def reference_joint_names(spec) -> list[str]:
     """The joint order every caller sees: the reference robot's joint_names."""
-    path = Path(spec.urdf)
-    return list(_reference_joint_names(str(path), path.stat().st_mtime))
+    return list(_reference_joints_of(spec)[0])
+
+
+def reference_joint_limits(spec) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) joint limits of the reference robot, in the reference joint order."""
+    _, lower, upper = _reference_joints_of(spec)
+    return lower.copy(), upper.copy()
 
 
 class JointMap:
@@ -191,8 +208,24 @@ def pose_error(T: np.ndarray, target: np.ndarray) -> tuple[float, float]:
 
 
 def reached(T: np.ndarray, target: np.ndarray, settings: IKSettings) -> bool:
+    """Frame pose T meets target: position within position_tol and, unless the
+    settings are position-only (orientation False), rotation within rotation_tol."""
     pos, rot = pose_error(T, target)
-    return pos <= settings.position_tol and rot <= settings.rotation_tol
+    return pos <= settings.position_tol and (not settings.orientation or rot <= settings.rotation_tol)
+
+
+def task_error(T: np.ndarray, target: np.ndarray, settings: IKSettings) -> float:
+    """One number for an IK loop's progress: the position distance, plus the rotation
+    angle when orientation is a task (m + rad, as the tolerances are equal in scale)."""
+    pos, rot = pose_error(T, target)
+    return pos + rot if settings.orientation else pos
+
+
+def tolerance_text(settings: IKSettings) -> str:
+    """The stopping tolerance as settings_used states it."""
+    if not settings.orientation:
+        return f"position-only tol {settings.position_tol:g} m (rotation not a task)"
+    return f"tol {settings.position_tol:g} m / {settings.rotation_tol:g} rad"
 
 
 class IKClock:
@@ -213,3 +246,83 @@ class IKClock:
         if self.elapsed() >= self.settings.time_limit:
             return f"time limit {self.settings.time_limit:g} s reached after {steps_done} steps"
         return ""
+
+
+# steps over which IKTrace judges progress, and what counts as "at a limit" / "no progress"
+TREND_WINDOW = 10
+AT_LIMIT_RAD = 1e-6
+STALL_RATIO = 0.999  # error over the window shrank by less than 0.1 %
+
+
+class IKTrace:
+    """Task error per step of an IK loop of ours, to say why it stopped.
+
+    failure_message(reason, q) appends to the stop reason (e.g. "max_iter 100 reached")
+    what the last TREND_WINDOW steps did: "stalled at error e" (with the joints that sit
+    on a limit, when any do: a joint-limit face), or "error still decreasing (a -> b)".
+    """
+
+    def __init__(self, joint_names, lower: np.ndarray, upper: np.ndarray):
+        self.joint_names = list(joint_names)
+        self.lower, self.upper = np.asarray(lower, dtype=float), np.asarray(upper, dtype=float)
+        self.errors: list[float] = []
+
+    def record(self, error: float) -> None:
+        self.errors.append(float(error))
+
+    def joints_at_limits(self, q: np.ndarray) -> list[str]:
+        q = np.asarray(q, dtype=float)
+        margin = np.minimum(q - self.lower, self.upper - q)
+        return [name for name, m in zip(self.joint_names, margin) if m <= AT_LIMIT_RAD]
+
+    def failure_message(self, reason: str, q: np.ndarray) -> str:
+        if len(self.errors) < 2:
+            return reason
+        window = self.errors[-(TREND_WINDOW + 1):]
+        first, last = window[0], window[-1]
+        at_limit = self.joints_at_limits(q)
+        limits = f" with joint(s) {', '.join(at_limit)} at their limit" if at_limit else ""
+        if last < STALL_RATIO * first:
+            return (f"{reason}, error still decreasing ({first:.3g} -> {last:.3g} over the last "
+                    f"{len(window) - 1} steps){limits}")
+        return f"{reason}; stalled: error {last:.3g} not decreasing over the last {len(window) - 1} steps{limits}"
+
+
+def geometry_free_urdf(urdf_text: str) -> str:
+    """URDF text without <visual>/<collision> elements (their meshes need not exist):
+    links keep their <inertial>, joints are untouched."""
+    import xml.etree.ElementTree as ET
+
+    root = ET.fromstring(urdf_text)
+    for link in root.iter("link"):
+        for geometry in link.findall("visual") + link.findall("collision"):
+            link.remove(geometry)
+    return ET.tostring(root, encoding="unicode")
+
+
+def iterate_to_target(target, settings: IKSettings, pose, step, joints, joint_names, joint_limits,
+                      step_errors=()) -> tuple[int, bool, str]:
+    """Repeat a library's one-step IK until the frame meets the target.
+
+    pose() -> the frame's 4×4 pose now (root frame); step() -> one library step
+    (may raise one of step_errors: the loop ends with that message); joints() -> the
+    configuration now (reference order). Stops when reached (the settings' tolerances,
+    position-only when orientation is False), at max_iter or at the time limit
+    (IKClock), saying why (IKTrace). Returns (steps, converged, message).
+    """
+    clock = IKClock(settings)
+    trace = IKTrace(joint_names, *joint_limits)
+    steps = 0
+    while True:
+        T = pose()
+        if reached(T, target, settings):
+            return steps, True, f"converged in {steps} steps"
+        trace.record(task_error(T, target, settings))
+        reason = clock.stop_reason(steps)
+        if reason:
+            return steps, False, trace.failure_message(reason, joints())
+        try:
+            step()
+        except step_errors as exc:  # e.g. an infeasible QP, a start outside the limits
+            return steps, False, f"step failed after {steps} steps: {type(exc).__name__}: {exc}"
+        steps += 1

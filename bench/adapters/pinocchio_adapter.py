@@ -26,6 +26,11 @@ Library conventions handled here:
     the documentation; step dt 1.0 (a full Gauss-Newton step: the documented
     example's dt=0.1 with IT_MAX=1000 cannot reach 1e-10 in 100 steps) —
     both are constructor options and recorded in IKOutcome.settings_used.
+    Position-only settings (orientation False, legs of < 6 joints): the
+    documentation's 3-D variant (examples/inverse-kinematics-3d.py) for a frame:
+    err = p(q) − p_des in world axes, J = the linear rows of the
+    LOCAL_WORLD_ALIGNED frame Jacobian, v = −Jᵀ(JJᵀ + damp·I₃)⁻¹ err.
+    A loop that does not converge says why (IKTrace: stalled or still decreasing).
 """
 
 from __future__ import annotations
@@ -34,9 +39,17 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._common import (IKClock, JointMap, as_configuration, as_pose, check_method, frame_list,
-                      import_reason, reference_joint_names, require, unknown_frame)
+from ._common import (IKClock, IKTrace, JointMap, as_configuration, as_pose, check_method, frame_list,
+                      import_reason, reference_joint_limits, reference_joint_names, require,
+                      tolerance_text, unknown_frame)
 from .base import Adapter, Capabilities, IKOutcome, IKSettings
+
+
+def model_joint_map(model, index: str, joint_names, library: str) -> JointMap:
+    """JointMap of a pin.Model's one-dof joints: index "idx_q" (q slots) or "idx_v" (v slots)."""
+    slot_of = {model.names[j]: getattr(model.joints[j], index) for j in range(1, model.njoints)
+               if model.joints[j].nq == 1}
+    return JointMap(joint_names, slot_of, library)
 
 
 class PinocchioAdapter(Adapter):
@@ -54,6 +67,7 @@ class PinocchioAdapter(Adapter):
         pin = self.pin = require("pinocchio", "pin")
         self.clik_dt, self.clik_damping = float(clik_dt), float(clik_damping)
         self.joint_names = reference_joint_names(spec)
+        self.joint_limits = reference_joint_limits(spec)
         self.model = pin.buildModelFromUrdf(str(spec.urdf))
         self.data = self.model.createData()
         self.q_map = self._joint_map(self.model, "idx_q")
@@ -65,9 +79,7 @@ class PinocchioAdapter(Adapter):
         self._mass_q0 = pin.neutral(self.mass_model)  # base at identity, joints 0
 
     def _joint_map(self, model, index: str) -> JointMap:
-        slot_of = {model.names[j]: getattr(model.joints[j], index) for j in range(1, model.njoints)
-                   if model.joints[j].nq == 1}
-        return JointMap(self.joint_names, slot_of, self.name)
+        return model_joint_map(model, index, self.joint_names, self.name)
 
     def _q(self, q) -> np.ndarray:
         return self.q_map.scatter(as_configuration(q, len(self.joint_names)), self.model.nq)
@@ -98,6 +110,23 @@ class PinocchioAdapter(Adapter):
         return np.array(self.pin.centerOfMass(self.mass_model, self.mass_data, qf))
 
     # -- IK: the documented CLIK loop ----------------------------------------------------
+    def _clik_error(self, fid: int, oMdes, orientation: bool):
+        """(error, iMd) at the placed frames: log6(oMf⁻¹·oMdes), or p − p_des when position-only."""
+        oMf = self.data.oMf[fid]
+        if not orientation:
+            return oMf.translation - oMdes.translation, None
+        iMd = oMf.actInv(oMdes)
+        return self.pin.log6(iMd).vector, iMd
+
+    def _clik_velocity(self, q, fid: int, err, iMd) -> np.ndarray:
+        """v = −Jᵀ(JJᵀ + damp·I)⁻¹ err with the task Jacobian of the error above."""
+        pin, model, data = self.pin, self.model, self.data
+        if iMd is None:  # the documentation's 3-D variant, in world axes
+            J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[:3]
+        else:
+            J = -pin.Jlog6(iMd.inverse()) @ pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
+        return -J.T @ np.linalg.solve(J @ J.T + self.clik_damping * np.eye(len(err)), err)
+
     def ik(self, target, frame: str, q0, settings: IKSettings, method: str = "clik") -> IKOutcome:
         check_method(self, method)
         pin, model, data = self.pin, self.model, self.data
@@ -105,29 +134,30 @@ class PinocchioAdapter(Adapter):
         oMdes = pin.SE3(as_pose(target))
         q = self._q(q0)
         clock = IKClock(settings)
+        trace = IKTrace(self.joint_names, *self.joint_limits)
         steps, success, message = 0, False, ""
         while True:
             pin.framesForwardKinematics(model, data, q)
-            iMd = data.oMf[fid].actInv(oMdes)
-            err = pin.log6(iMd).vector
-            if np.linalg.norm(err[:3]) <= settings.position_tol and np.linalg.norm(err[3:]) <= settings.rotation_tol:
+            err, iMd = self._clik_error(fid, oMdes, settings.orientation)
+            trace.record(np.linalg.norm(err))
+            rotation_ok = not settings.orientation or np.linalg.norm(err[3:]) <= settings.rotation_tol
+            if np.linalg.norm(err[:3]) <= settings.position_tol and rotation_ok:
                 success, message = True, f"converged in {steps} steps"
                 break
             message = clock.stop_reason(steps)
             if message:
+                message = trace.failure_message(message, self.q_map.gather(q))
                 break
-            J = pin.computeFrameJacobian(model, data, q, fid, pin.ReferenceFrame.LOCAL)
-            J = -pin.Jlog6(iMd.inverse()) @ J
-            v = -J.T @ np.linalg.solve(J @ J.T + self.clik_damping * np.eye(6), err)
-            q = pin.integrate(model, q, v * self.clik_dt)
+            q = pin.integrate(model, q, self._clik_velocity(q, fid, err, iMd) * self.clik_dt)
             steps += 1
+        error_kind = "log6" if settings.orientation else "position (3-D CLIK)"
         return IKOutcome(
             q=self.q_map.gather(q).copy(),
             library_success=success,
             iterations=steps,
             message=message,
             settings_used=(
-                f"log6 tol {settings.position_tol:g} m / {settings.rotation_tol:g} rad, "
+                f"{error_kind} {tolerance_text(settings)}, "
                 f"max_iter {settings.max_iter}, time limit {settings.time_limit:g} s, "
                 f"dt {self.clik_dt:g}, damp {self.clik_damping:g}, joint limits ignored"
             ),

@@ -24,7 +24,18 @@ Library conventions handled here:
     update_kinematics() before each, and stops when the frame's pose (read back
     with get_T_world_frame) is within position_tol and rotation_tol, at
     max_iter steps, or once time_limit has elapsed. One solver per frame is
-    built on first use and reused (only its task target changes).
+    built on first use and reused (only its task target changes). Position-only
+    settings (orientation False): a PositionTask (add_position_task, "soft",
+    weight 1) instead of the frame task. This is PlaCo's documented setup
+    ("Getting started"); velocity limits stay off (PlaCo's default), so one
+    step is an unbounded QP step.
+  * Where it stalls: far targets (e.g. the textbook biped's, rotations up to π)
+    make the first unbounded steps throw joints onto their limits (±π there);
+    on that limit face the soft task's QP has a constrained local minimum and
+    the loop stops moving. The outcome's message says so (IKTrace: "stalled ...
+    with joint(s) ... at their limit" or "error still decreasing"); see
+    known_issues.toml for what a probe measured with limits off or velocity
+    limits on.
 """
 
 from __future__ import annotations
@@ -33,8 +44,9 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._common import (IKClock, JointMap, as_configuration, as_pose, check_method, frame_list,
-                      import_reason, reached, reference_joint_names, require, unknown_frame)
+from ._common import (JointMap, as_configuration, as_pose, check_method, frame_list, import_reason,
+                      iterate_to_target, reference_joint_limits, reference_joint_names, require, tolerance_text,
+                      unknown_frame)
 from .base import Adapter, Capabilities, IKOutcome, IKSettings
 
 
@@ -52,6 +64,7 @@ class PlacoAdapter(Adapter):
         super().__init__(spec)
         self.placo = require("placo", "placo")
         self.joint_names = reference_joint_names(spec)
+        self.joint_limits = reference_joint_limits(spec)
         self.robot = self.placo.RobotWrapper(str(spec.urdf))
         self.robot.set_T_world_fbase(np.eye(4))
         self.robot.update_kinematics()
@@ -93,47 +106,48 @@ class PlacoAdapter(Adapter):
         self._set(q)
         return np.array(self.robot.com_world(), dtype=float)
 
-    # -- IK: KinematicsSolver + FrameTask, iterated ---------------------------------------
-    def _solver(self, frame: str):
-        if frame not in self._solvers:
+    # -- IK: KinematicsSolver + FrameTask (or PositionTask), iterated ----------------------
+    def _solver(self, frame: str, orientation: bool):
+        key = (frame, orientation)
+        if key not in self._solvers:
             solver = self.placo.KinematicsSolver(self.robot)
             solver.mask_fbase(True)
-            task = solver.add_frame_task(frame, np.eye(4))
-            task.configure(frame, "soft", 1.0, 1.0)
-            self._solvers[frame] = (solver, task)
-        return self._solvers[frame]
+            if orientation:
+                task = solver.add_frame_task(frame, np.eye(4))
+                task.configure(frame, "soft", 1.0, 1.0)
+            else:
+                task = solver.add_position_task(frame, np.zeros(3))
+                task.configure(frame, "soft", 1.0)
+            self._solvers[key] = (solver, task)
+        return self._solvers[key]
 
     def ik(self, target, frame: str, q0, settings: IKSettings, method: str = "kinematics_solver") -> IKOutcome:
         check_method(self, method)
         self._check_frame(frame)
         target = as_pose(target)
-        solver, task = self._solver(frame)
-        task.T_world_frame = target
+        solver, task = self._solver(frame, settings.orientation)
+        if settings.orientation:
+            task.T_world_frame = target
+        else:
+            task.target_world = target[:3, 3]
         self._set(q0)
-        clock = IKClock(settings)
-        steps, success, message = 0, False, ""
-        while True:  # update_kinematics() was called by _set or after the last step
-            if reached(np.array(self.robot.get_T_world_frame(frame)), target, settings):
-                success, message = True, f"converged in {steps} steps"
-                break
-            message = clock.stop_reason(steps)
-            if message:
-                break
-            try:
-                solver.solve(True)
-            except RuntimeError as exc:  # e.g. an infeasible QP (start outside the limits)
-                message = f"solve failed after {steps} steps: {exc}"
-                break
+
+        def step():  # update_kinematics() was called by _set or after the last step
+            solver.solve(True)
             self.robot.update_kinematics()
-            steps += 1
+
+        steps, success, message = iterate_to_target(
+            target, settings, lambda: np.array(self.robot.get_T_world_frame(frame)), step, self._joints,
+            self.joint_names, self.joint_limits, RuntimeError)
+        task_text = "soft frame task (1, 1)" if settings.orientation else "soft position task (1)"
         return IKOutcome(
             q=self._joints(),
             library_success=success,
             iterations=steps,
             message=message,
             settings_used=(
-                f"pose tol {settings.position_tol:g} m / {settings.rotation_tol:g} rad, "
+                f"pose {tolerance_text(settings)}, "
                 f"max_iter {settings.max_iter}, time limit {settings.time_limit:g} s, "
-                "soft frame task (1, 1), joint limits on, floating base masked"
+                f"{task_text}, joint limits on, velocity limits off (PlaCo defaults), floating base masked"
             ),
         )

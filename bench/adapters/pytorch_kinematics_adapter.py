@@ -44,7 +44,13 @@ Library conventions handled here:
     PseudoInverseIK.solve accepts initial configurations of shape (M, retries, dof),
     but its constructor rejects a retry_configs of that shape (it checks
     shape[1] == dof), so the adapter builds the solver with the first start and
-    then sets solver.initial_config to the (M, 1, dof) starts.
+    then sets solver.initial_config to the (M, 1, dof) starts. Settings left at the
+    library's defaults that decide outcomes, recorded in settings_used: lr 1,
+    lm_damping 0.1 (error-proportional damping of its DLS step), and
+    early_stopping_no_improvement "any" with patience 2 (a problem stops after
+    2 steps without improvement, before max_iter). Position-only settings
+    (orientation False): orientation_weight 0 in its weighted DLS objective and
+    rot_tolerance = inf, so only the position is solved and checked.
 """
 
 from __future__ import annotations
@@ -167,10 +173,12 @@ class PytorchKinematicsAdapter(Adapter):
         index = [self.joint_names.index(j) for j in route]
         refine = min(LIBRARY_REFINE_STEPS, settings.max_iter // 2)
         main = settings.max_iter - refine
+        rot_tolerance = settings.rotation_tol if settings.orientation else float("inf")
         solver = self.pk.PseudoInverseIK(
             self.serial_chain(frame),
             pos_tolerance=settings.position_tol,
-            rot_tolerance=settings.rotation_tol,
+            rot_tolerance=rot_tolerance,
+            orientation_weight=1.0 if settings.orientation else 0.0,
             retry_configs=self._tensor(starts[:1, index]),
             max_iterations=main,
             early_stopping_any_converged=True,
@@ -183,9 +191,13 @@ class PytorchKinematicsAdapter(Adapter):
         Q[:, index] = self._numpy(solution.solutions[:, 0, :])
         converged = solution.converged[:, 0].cpu().numpy()
         err_pos, err_rot = self._numpy(solution.err_pos[:, 0]), self._numpy(solution.err_rot[:, 0])
-        used = (f"pos_tolerance {settings.position_tol:g} m, rot_tolerance {settings.rotation_tol:g} rad, "
+        task = (f"rot_tolerance {settings.rotation_tol:g} rad" if settings.orientation
+                else "position-only: orientation_weight 0, rot_tolerance inf")
+        used = (f"pos_tolerance {settings.position_tol:g} m, {task}, "
                 f"max_iterations {main} + {refine} joint-limit refinement steps, one start per target = q0 (1 retry), "
-                "early_stopping_any_converged, no time limit (library loop), float32 URDF offsets")
+                "early_stopping_any_converged, library defaults lr 1, lm_damping 0.1, "
+                "early_stopping_no_improvement 'any' after 2 steps, no time limit (library loop), "
+                "float32 URDF offsets")
         return [
             IKOutcome(
                 q=q, library_success=bool(ok), iterations=int(solution.iterations) + refine,
