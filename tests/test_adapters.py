@@ -1,7 +1,8 @@
 """Each library adapter against the reference: FK, Jacobian, mass, IK, joint mapping, errors.
 
 Small samples (≤ 20 configurations) so the file runs in seconds. Bounds:
-  * Pinocchio, PlaCo, reference_batched: 1e-12 (measured ~2e-16 on OP3 and the textbook biped);
+  * Pinocchio, PlaCo, pink, mink, the Robotics Toolbox, reference_batched: 1e-12 (measured
+    ~2e-16 to 8e-16 on OP3 and the textbook biped);
   * pytorch-kinematics: its URDF offsets are float32 (left as users get them), so FK and
     Jacobians differ by up to PK_BOUND (measured max abs entry 2.7e-9 m on OP3, 2.5e-8 m on the
     textbook biped with its 0.3 m links); rotations stay exact (all rpy are zero).
@@ -24,7 +25,8 @@ from robots import get_robot_spec
 ROBOTS = ("op3", "textbook_biped")
 EXACT = 1e-12
 PK_BOUND = {"op3": 5e-9, "textbook_biped": 5e-8}  # float32 URDF offsets (see module docstring)
-PEERS = ("reference_batched", "pinocchio", "placo", "pytorch_kinematics_cpu", "pytorch_kinematics_cuda")
+PEERS = ("reference_batched", "pinocchio", "placo", "pytorch_kinematics_cpu", "pytorch_kinematics_cuda",
+         "pink", "mink", "roboticstoolbox")
 
 
 def bound(name: str, robot: str) -> float:
@@ -101,7 +103,7 @@ def test_fk_and_jacobian_match_reference(name, case):
         assert np.abs(J - J_ref).max() <= bound(name, spec.name), frame
 
 
-@pytest.mark.parametrize("name", ["pinocchio", "placo"])
+@pytest.mark.parametrize("name", ["pinocchio", "placo", "mink"])
 def test_mass_and_com_include_the_root_link(name, case):
     spec, ref, Q = case
     adapter = get(name, spec)
@@ -120,7 +122,7 @@ def test_pinocchio_fixed_base_mass_misses_the_root_link(op3):
     assert abs(adapter.pin.computeTotalMass(adapter.model) + root_mass - adapter.total_mass()) <= EXACT
 
 
-@pytest.mark.parametrize("name", ["pytorch_kinematics_cpu", "reference_batched"])
+@pytest.mark.parametrize("name", ["pytorch_kinematics_cpu", "reference_batched", "pink", "roboticstoolbox"])
 def test_unsupported_mass_is_not_supported(name, op3):
     adapter = get(name, op3)
     assert not adapter.capabilities.mass
@@ -152,7 +154,7 @@ def shuffled_op3(op3, tmp_path_factory):
     return dataclasses.replace(op3, urdf=path)
 
 
-@pytest.mark.parametrize("name", ["pinocchio", "placo", "pytorch_kinematics_cpu"])
+@pytest.mark.parametrize("name", ["pinocchio", "placo", "pytorch_kinematics_cpu", "pink", "mink", "roboticstoolbox"])
 def test_shuffled_joint_order_is_mapped_by_name(name, op3, shuffled_op3):
     ref = make_adapter("reference", op3)
     adapter = get(name, shuffled_op3)

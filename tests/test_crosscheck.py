@@ -1,4 +1,4 @@
-"""The reference tree against Pinocchio, PlaCo and pytorch-kinematics.
+"""The reference tree against Pinocchio, PlaCo, pytorch-kinematics, pink, mink and the Robotics Toolbox.
 
 200 random configurations within the joint limits: every link's pose, both
 sole Jacobians, total mass and centre of mass. Bounds: 1e-12 for Pinocchio
@@ -8,7 +8,9 @@ to the same relative bound on longer robots.
 
 Also the full upstream OP3 URDF (legs, arms, head; skipped without ../shared)
 and two example-robot-data robots: Talos (rpy origins, many fixed joints)
-and Panda (prismatic fingers).
+and Panda (prismatic fingers), as upstream files with their mesh references: Pinocchio,
+pink and pytorch-kinematics read no meshes, mink drops <visual>/<collision> itself before
+MuJoCo compiles the file; PlaCo and the Toolbox get a mesh-free copy (MESH_FREE_COPY).
 """
 
 from __future__ import annotations
@@ -21,6 +23,7 @@ import numpy as np
 import pytest
 
 from bench.adapters import AdapterUnavailable, make_adapter
+from bench.adapters._common import geometry_free_urdf
 from reference_impl import load_robot
 from robots import get_robot_spec
 
@@ -84,13 +87,13 @@ def _check_poses_and_jacobians(name, spec, frames, n=N_CONFIGS):
     return reference, peer, Q
 
 
-@pytest.mark.parametrize("name", ["pinocchio", "placo", "pytorch_kinematics_cpu"])
+@pytest.mark.parametrize("name", ["pinocchio", "placo", "pytorch_kinematics_cpu", "pink", "mink", "roboticstoolbox"])
 def test_op3_legs_poses_and_sole_jacobians(name):
     spec = get_robot_spec("op3")
     _check_poses_and_jacobians(name, spec, list(spec.feet.values()))
 
 
-@pytest.mark.parametrize("name", ["pinocchio", "placo"])
+@pytest.mark.parametrize("name", ["pinocchio", "placo", "mink"])
 def test_op3_legs_mass_and_centre_of_mass(name):
     spec = get_robot_spec("op3")
     reference = make_adapter("reference", spec)
@@ -112,6 +115,17 @@ def test_full_upstream_op3(name):
         np.testing.assert_allclose(peer.center_of_mass(Q[0]), reference.center_of_mass(Q[0]), atol=EXACT)
 
 
+# libraries that try to resolve every mesh reference (PlaCo's RobotWrapper loads the meshes, the
+# Toolbox's xacro pass looks up each package://): they get the upstream file without <visual>/<collision>
+MESH_FREE_COPY = ("placo", "roboticstoolbox")
+
+
+def _mesh_free_copy(path: Path, folder: Path) -> Path:
+    copy = folder / path.name
+    copy.write_text(geometry_free_urdf(path.read_text()))
+    return copy
+
+
 def _example_robot(relative: str) -> Path:
     pytest.importorskip("pinocchio")
     import pinocchio
@@ -130,9 +144,12 @@ def _example_robot(relative: str) -> Path:
         ("panda_description/urdf/panda.urdf", ["panda_hand", "panda_leftfinger", "panda_rightfinger"]),
     ],
 )
-@pytest.mark.parametrize("name", ["pinocchio", "pytorch_kinematics_cpu"])
-def test_example_robot_data(name, relative, frames):
+@pytest.mark.parametrize("name", ["pinocchio", "pytorch_kinematics_cpu", "pink", "mink", "placo", "roboticstoolbox"])
+def test_example_robot_data(name, relative, frames, tmp_path):
+    """Every link's pose and three frames' Jacobians of an upstream description match the reference."""
     path = _example_robot(relative)
+    if name in MESH_FREE_COPY:
+        path = _mesh_free_copy(path, tmp_path)
     spec = _spec_for(path, path.stem, {"left": frames[0], "right": frames[1]})
     robot = load_robot(path)
     types = {link.joint_type for link in robot.links}

@@ -275,6 +275,10 @@ class IKTrace:
         margin = np.minimum(q - self.lower, self.upper - q)
         return [name for name, m in zip(self.joint_names, margin) if m <= AT_LIMIT_RAD]
 
+    def joints_outside_limits(self, q: np.ndarray) -> list[str]:
+        q = np.asarray(q, dtype=float)
+        return [name for name, lo, x, hi in zip(self.joint_names, self.lower, q, self.upper) if not lo <= x <= hi]
+
     def failure_message(self, reason: str, q: np.ndarray) -> str:
         if len(self.errors) < 2:
             return reason

@@ -143,6 +143,9 @@ class PinocchioAdapter(Adapter):
             rotation_ok = not settings.orientation or np.linalg.norm(err[3:]) <= settings.rotation_tol
             if np.linalg.norm(err[:3]) <= settings.position_tol and rotation_ok:
                 success, message = True, f"converged in {steps} steps"
+                outside = trace.joints_outside_limits(self.q_map.gather(q))
+                if outside:  # the documented loop ignores limits: say so where it matters
+                    message += f"; joint(s) {', '.join(outside)} outside their limits (CLIK ignores them)"
                 break
             message = clock.stop_reason(steps)
             if message:

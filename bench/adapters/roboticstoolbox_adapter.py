@@ -86,7 +86,11 @@ class RoboticsToolboxAdapter(Adapter):
         rtb = self.rtb = require("roboticstoolbox", "roboticstoolbox-python")
         urdf_reader = require("roboticstoolbox.models.URDF.URDFRobot", "roboticstoolbox-python")
         self.joint_names = reference_joint_names(spec)
-        elinks, robot_name, _ = urdf_reader.URDF_read(Path(spec.urdf).resolve())
+        path = Path(spec.urdf).resolve()
+        try:
+            elinks, robot_name, _ = urdf_reader.URDF_read(path)
+        except urdf_reader.URDFError as exc:  # e.g. a package:// mesh its xacro pass cannot find
+            raise ValueError(f"{self.name}: cannot read {path}: {exc}") from None
         self.robot = rtb.Robot(elinks, name=robot_name)
         self._joint_of = {link.jindex: link._joint_name for link in self.robot.links if link.isjoint}
         unknown = sorted(set(self._joint_of.values()) - set(self.joint_names))
