@@ -246,7 +246,8 @@ def test_ik_reaches_fk_targets(name, method, op3, ik_problem):
     assert sum(successes) >= len(successes) // 2, successes
 
 
-@pytest.mark.parametrize("name, method", [c for c in IK_CASES if c[1] != "analytic"])
+@pytest.mark.parametrize("name, method", [c for c in IK_CASES if c[1] != "analytic"] + [
+    ("pink", "qp_daqp"), ("mink", "qp_daqp")])
 def test_ik_stops_at_max_iter(name, method, op3, ik_problem):
     ref, Q, q0 = ik_problem
     adapter = get(name, op3)
@@ -255,7 +256,7 @@ def test_ik_stops_at_max_iter(name, method, op3, ik_problem):
     assert out.iterations <= 2 and not out.library_success
 
 
-@pytest.mark.parametrize("name", ["pinocchio", "placo"])
+@pytest.mark.parametrize("name", ["pinocchio", "placo", "pink", "mink"])
 def test_ik_own_loop_honours_time_limit(name, op3, ik_problem):
     ref, Q, q0 = ik_problem
     adapter = get(name, op3)

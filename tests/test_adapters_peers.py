@@ -89,7 +89,7 @@ def test_toolbox_methods_are_the_contract():
     assert ADAPTERS["roboticstoolbox"].name == "roboticstoolbox" and {"pink", "mink"} <= set(ADAPTERS)
 
 
-IK_CASES = [("pink", "qp_daqp"), ("mink", "qp_daqp")] + [
+IK_CASES = [("pink", "qp_daqp"), ("mink", "qp_daqp"), ("mink", "qp_daqp_damping1e-3")] + [
     ("roboticstoolbox", m) for m in ADAPTERS["roboticstoolbox"].ik_methods]
 
 
@@ -216,3 +216,19 @@ def test_toolbox_unresolvable_mesh_is_a_clear_error(tmp_path):
         pytest.skip("roboticstoolbox-python not installed")
     with pytest.raises(ValueError, match="op3_with_mesh.urdf"):
         make_adapter("roboticstoolbox", dataclasses.replace(get_robot_spec("op3"), urdf=path, xacro=None))
+
+
+@pytest.mark.parametrize("method", ["lm_chan", "nr", "lm_chan_restarts"])
+def test_toolbox_ilimit_is_max_iter(method):
+    """max_iter reaches the C++ call as ilimit: 2 iterations per search cannot reach 1e-9, and its
+    counter reads at most slimit × (ilimit + 1) (it counts the give-up as one more)."""
+    spec = get_robot_spec("op3")
+    adapter = get("roboticstoolbox", spec)
+    ref = make_adapter("reference", spec)
+    q0 = nominal(spec, ref.joint_names)
+    target = ref.fk(q0, ["l_leg_end"])[0]
+    target[:3, 3] += STEP
+    out = adapter.ik(target, "l_leg_end", q0, IKSettings(1e-9, 1e-9, max_iter=2), method)
+    searches = 100 if method.endswith("restarts") else 1
+    assert not out.library_success and out.iterations <= searches * 3, out
+    assert "ilimit 2" in out.settings_used and f"slimit {searches}" in out.settings_used

@@ -25,8 +25,10 @@ Library conventions handled here:
   * IK: mink's documented loop: Configuration(model), FrameTask(body, "body",
     position_cost=1, orientation_cost=1) (orientation_cost 0 for position-only
     settings), limits=[ConfigurationLimit(model)] (gain 0.95, its default),
-    v = solve_ik(conf, tasks, dt, "daqp", damping=1e-3, limits=...) as in mink's
-    converge_ik examples, conf.integrate_inplace(v, dt). The QP is in Δq and the
+    v = solve_ik(conf, tasks, dt, "daqp", limits=...) with its default damping
+    1e-12 (mink's docs quickstart), conf.integrate_inplace(v, dt). Its arm
+    examples damp more (arm_ur5e: 1e-3): method "qp_daqp_damping1e-3" is that
+    labelled second setting. The QP is in Δq and the
     configuration limit ignores dt, so dt = 1. The loop is ours: tolerances,
     max_iter, time limit (IKClock), and why it stopped (IKTrace).
 """
@@ -46,7 +48,10 @@ from .base import Adapter, Capabilities, IKOutcome, IKSettings
 COMPILER = {"fusestatic": "false", "discardvisual": "true", "boundinertia": "1e-12"}
 QP_SOLVER = "daqp"
 DT = 1.0
-DAMPING = 1e-3  # mink's converge_ik examples
+# method -> solve_ik damping: its default (mink's quickstart), and the labelled second setting of
+# its arm examples (examples/arm_ur5e.py)
+DAMPING = {"qp_daqp": 1e-12, "qp_daqp_damping1e-3": 1e-3}
+DAMPING_LABEL = {"qp_daqp": "default", "qp_daqp_damping1e-3": "second setting, NOT the default: arm_ur5e example"}
 POSITION_COST, ORIENTATION_COST = 1.0, 1.0
 
 
@@ -71,7 +76,7 @@ class MinkAdapter(Adapter):
     name = "mink"
     library = "mink"
     capabilities = Capabilities(batched=False, mass=True, ik_joint_limits=True)
-    ik_methods = ("qp_daqp",)
+    ik_methods = tuple(DAMPING)
 
     @classmethod
     def unavailable_reason(cls) -> str:
@@ -151,7 +156,7 @@ class MinkAdapter(Adapter):
         task.set_target(mink.SE3.from_matrix(T_base @ target))
 
         def step():
-            v = mink.solve_ik(conf, [task], DT, QP_SOLVER, damping=DAMPING, limits=self.limits)
+            v = mink.solve_ik(conf, [task], DT, QP_SOLVER, damping=DAMPING[method], limits=self.limits)
             conf.integrate_inplace(v, DT)
 
         steps, success, message = iterate_to_target(
@@ -166,7 +171,7 @@ class MinkAdapter(Adapter):
                 f"pose {tolerance_text(settings)}, max_iter {settings.max_iter}, "
                 f"time limit {settings.time_limit:g} s, FrameTask(body, position_cost {POSITION_COST:g}, "
                 f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.95, default), "
-                f"solver {QP_SOLVER}, dt {DT:g}, damping {DAMPING:g} (mink's converge_ik examples), "
+                f"solver {QP_SOLVER}, dt {DT:g}, damping {DAMPING[method]:g} ({DAMPING_LABEL[method]}), "
                 "no velocity limit, MuJoCo compiler fusestatic=false"
             ),
         )
