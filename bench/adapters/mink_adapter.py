@@ -168,7 +168,7 @@ class MinkAdapter(Adapter):
             iterations=steps,
             message=message,
             settings_used=(
-                f"pose {tolerance_text(settings)}, max_iter {settings.max_iter}, "
+                f"{tolerance_text(settings)}, max_iter {settings.max_iter}, "
                 f"time limit {settings.time_limit:g} s, FrameTask(body, position_cost {POSITION_COST:g}, "
                 f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.95, default), "
                 f"solver {QP_SOLVER}, dt {DT:g}, damping {DAMPING[method]:g} ({DAMPING_LABEL[method]}), "

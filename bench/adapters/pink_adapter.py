@@ -112,7 +112,7 @@ class PinkAdapter(Adapter):
             iterations=steps,
             message=message,
             settings_used=(
-                f"pose {tolerance_text(settings)}, max_iter {settings.max_iter}, "
+                f"{tolerance_text(settings)}, max_iter {settings.max_iter}, "
                 f"time limit {settings.time_limit:g} s, FrameTask(position_cost {POSITION_COST:g}, "
                 f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.5, default), "
                 f"solver {QP_SOLVER}, dt {DT:g}, damping 1e-12 (default), no velocity limit"

@@ -146,7 +146,7 @@ class PlacoAdapter(Adapter):
             iterations=steps,
             message=message,
             settings_used=(
-                f"pose {tolerance_text(settings)}, "
+                f"{tolerance_text(settings)}, "
                 f"max_iter {settings.max_iter}, time limit {settings.time_limit:g} s, "
                 f"{task_text}, joint limits on, velocity limits off (PlaCo defaults), floating base masked"
             ),
