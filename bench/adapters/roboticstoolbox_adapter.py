@@ -30,8 +30,9 @@ Library conventions handled here:
     ‖e_r‖ ≤ rotation_tol; E ≤ tol = ½ min(position_tol, rotation_tol)² is
     sufficient for both (each squared norm is at most 2E). Position-only
     settings: mask = (1, 1, 1, 0, 0, 0) and tol = ½ position_tol².
-  * The C++ call runs to its own limits (no time limit inside it; it is short:
-    ilimit × slimit iterations). The solution object's counters read ilimit + 1
+  * The C++ call runs to its own limits (no time limit inside it) and holds the
+    GIL throughout, so the IK protocol's hang protection cannot abandon it; it
+    is bounded by ilimit × slimit iterations. The solution object's counters read ilimit + 1
     and slimit + 1 when it gives up; the outcome reports them as returned.
 """
 
