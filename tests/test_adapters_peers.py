@@ -232,3 +232,22 @@ def test_toolbox_ilimit_is_max_iter(method):
     searches = 100 if method.endswith("restarts") else 1
     assert not out.library_success and out.iterations <= searches * 3, out
     assert "ilimit 2" in out.settings_used and f"slimit {searches}" in out.settings_used
+
+
+def test_ik_trace_tells_stalled_from_still_decreasing():
+    """IKTrace's message: a flat error with a joint on its limit reads 'stalled ... at their limit',
+    a shrinking one 'still decreasing', naming the error values."""
+    from bench.adapters._common import IKTrace
+
+    lower, upper = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
+    stalled = IKTrace(["a", "b"], lower, upper)
+    for _ in range(12):
+        stalled.record(0.25)
+    message = stalled.failure_message("max_iter 12 reached", np.array([1.0, 0.3]))
+    assert message.startswith("max_iter 12 reached; stalled: error 0.25") and "joint(s) a at their limit" in message
+    shrinking = IKTrace(["a", "b"], lower, upper)
+    for k in range(12):
+        shrinking.record(0.5**k)
+    message = shrinking.failure_message("time limit", np.zeros(2))
+    assert "error still decreasing" in message and "at their limit" not in message
+    assert shrinking.joints_outside_limits(np.array([1.5, 0.0])) == ["a"]
