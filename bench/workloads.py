@@ -186,8 +186,8 @@ def _links_by_joint(robot: Robot) -> dict[str, str]:
 def family_distance(robot: Robot, robot_name: str, q: np.ndarray, side: str, family: str) -> float:
     """Distance of one leg's posture from a near-singular family's singular posture, by
     reference_impl.singularity.leg_posture_distances (0 = exactly singular)."""
-    joints = get_robot_spec(robot_name).leg_joints[side]
-    return singularity.leg_posture_distances(robot, side, q, joints)[SINGULAR_FAMILIES[family]]
+    roles = get_robot_spec(robot_name).leg_roles[side]
+    return singularity.leg_posture_distances(robot, roles, q)[SINGULAR_FAMILIES[family]]
 
 
 @lru_cache(maxsize=None)

@@ -1,8 +1,11 @@
 """Singular postures: how singular a Jacobian is, and which of the lecture's leg
 singularities a posture is at.
 
-    measures(J)                          det, rank, LU / QR pivots, σ_min, condition, manipulability
-    classify_leg_posture(robot, "left")  [SingularFamily("straight knee", 0.0), ...]
+    measures(J)                         det, rank, LU / QR pivots, σ_min, condition, manipulability
+    classify_leg_posture(robot, roles)  [SingularFamily("straight knee", 0.0), ...]
+
+roles names the leg's joints by the lecture's role, {"hip_yaw": "l_hip_yaw", ...,
+"ank_roll": "l_ank_roll"} (RobotSpec.leg_roles[side] gives it for any robot).
 
 The lecture's singular postures of the OP3 leg (6 joints, 6 × 6 Jacobian):
   * "straight knee": the three parallel pitch axes (hip, knee, ankle) lie in one
@@ -10,6 +13,9 @@ The lecture's singular postures of the OP3 leg (6 joints, 6 × 6 Jacobian):
   * "hip-yaw and ankle-roll axes aligned": the two axes on one line give equal
     columns (up to sign);
   * "hip-roll and ankle-roll axes aligned": likewise.
+A leg that lacks a family's roles (FAMILY_ROLES: a 3-joint leg has no ankle roll,
+tilted hip axes are neither yaw nor roll) does not have that family: it is left
+out of the results, not an error.
 """
 
 from __future__ import annotations
@@ -21,12 +27,17 @@ import numpy as np
 
 from .ik import typical_link_length
 
-FAMILIES = (
-    "straight knee",
-    "hip-yaw and ankle-roll axes aligned",
-    "hip-roll and ankle-roll axes aligned",
-)
-LEG_JOINT_SUFFIXES = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ank_pitch", "ank_roll")
+# The lecture's names of a leg's joints (its roles), hip to foot; a leg may lack some.
+LEG_ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ank_pitch", "ank_roll")
+STRAIGHT_KNEE = "straight knee"
+# Each family and the roles of the joints that make it: the three pitch joints whose axes
+# lie in one plane, or the two joints whose axes lie on one line.
+FAMILY_ROLES = {
+    STRAIGHT_KNEE: ("hip_pitch", "knee", "ank_pitch"),
+    "hip-yaw and ankle-roll axes aligned": ("hip_yaw", "ank_roll"),
+    "hip-roll and ankle-roll axes aligned": ("hip_roll", "ank_roll"),
+}
+FAMILIES = tuple(FAMILY_ROLES)
 
 
 # -- measures of a Jacobian ----------------------------------------------------------------
@@ -98,25 +109,31 @@ class SingularFamily(NamedTuple):
     distance: float
 
 
-def leg_joint_names(robot, side: str, joints=None) -> tuple[str, ...]:
-    """The six leg joints hip_yaw … ank_roll: joints if given, else "l_…"/"r_…" by name."""
-    if side not in ("left", "right"):
-        raise ValueError(f"side must be 'left' or 'right', got {side!r}")
-    names = tuple(joints) if joints is not None else tuple(
-        f"{side[0]}_{suffix}" for suffix in LEG_JOINT_SUFFIXES)
-    if len(names) != 6:
-        raise ValueError(f"a leg has 6 joints (hip_yaw … ank_roll), got {names}")
-    for name in names:
-        robot.joint_index(name)  # ValueError naming an unknown joint
-    return names
+def leg_roles(robot, roles: Mapping[str, str]) -> dict[str, str]:
+    """roles checked: a mapping role -> joint name (e.g. RobotSpec.leg_roles[side]) whose
+    roles are LEG_ROLES and whose joints the robot has; ValueError naming the problem."""
+    if not isinstance(roles, Mapping):
+        raise ValueError(f"roles must be a mapping role -> joint name (roles: {', '.join(LEG_ROLES)}), "
+                         f"got {type(roles).__name__} {roles!r}")
+    unknown = [role for role in roles if role not in LEG_ROLES]
+    if unknown:
+        raise ValueError(f"unknown leg role(s) {', '.join(map(repr, unknown))}; roles are {', '.join(LEG_ROLES)}")
+    for joint in roles.values():
+        robot.joint_index(joint)  # ValueError naming an unknown joint
+    return dict(roles)
 
 
-def _leg_state(robot, names, q) -> np.ndarray:
-    """Full joint vector: current state, a dict, a full array, or the 6 leg angles."""
+def applicable_families(roles: Mapping[str, str]) -> tuple[str, ...]:
+    """The families of FAMILIES whose roles (FAMILY_ROLES) the leg has, in FAMILIES order."""
+    return tuple(f for f in FAMILIES if all(role in roles for role in FAMILY_ROLES[f]))
+
+
+def _leg_state(robot, joints, q) -> np.ndarray:
+    """Full joint vector: current state, a dict, a full array, or one angle per role joint."""
     if q is None:
         return robot.joint_angles()
-    if not isinstance(q, Mapping) and np.ndim(q) == 1 and len(q) == 6 and robot.dof != 6:
-        return robot.joint_vector(dict(zip(names, q)))
+    if not isinstance(q, Mapping) and np.ndim(q) == 1 and len(q) == len(joints) != robot.dof:
+        return robot.joint_vector(dict(zip(joints, q)))
     return robot.joint_vector(q)
 
 
@@ -148,13 +165,12 @@ def _line_distance(line_a, line_b, length: float) -> float:
     return float(max(axis_angle(a, b), offset / length))
 
 
-def _knee_distance(lines, names) -> float:
+def _knee_distance(hip, knee, ankle) -> float:
     """Angle at the knee between thigh and shank, seen along the pitch axes, from 0 or π.
 
     The pitch axes are parallel; they lie in one plane exactly when their points,
     projected on the plane ⊥ to them, are collinear.
     """
-    hip, knee, ankle = (lines[n] for n in names[2:5])
     axis = knee[1] / np.linalg.norm(knee[1])
     flat = lambda v: v - (v @ axis) * axis  # noqa: E731
     thigh, shank = flat(knee[0] - hip[0]), flat(ankle[0] - knee[0])
@@ -163,36 +179,41 @@ def _knee_distance(lines, names) -> float:
     return axis_angle(thigh, shank)
 
 
-def leg_posture_distances(robot, side: str, q=None, joints=None) -> dict[str, float]:
-    """Distance of the leg posture from each of the lecture's singular families.
+def leg_posture_distances(robot, roles: Mapping[str, str], q=None) -> dict[str, float]:
+    """Distance of the leg posture from each of the lecture's singular families the leg has.
 
-    "straight knee": angle (rad) between thigh and shank seen along the pitch axes
-    (0 straight, also 0 folded flat). The aligned-axes families: max(angle between
-    the two axes, offset between the lines / l), l = typical link length on the
-    leg (ik.typical_link_length). q: None (current state), a dict, a full array in
-    joint_names order, or the six leg angles. The robot's state is not changed.
+    roles: the leg's joints by role, {"hip_yaw": joint, ..., "ank_roll": joint}
+    (RobotSpec.leg_roles[side]); a family whose roles (FAMILY_ROLES) the leg lacks
+    is left out of the result. "straight knee": angle (rad) between thigh and shank
+    seen along the pitch axes (0 straight, also 0 folded flat). The aligned-axes
+    families: max(angle between the two axes, offset between the lines / l),
+    l = typical link length on the route to the ankle-roll joint
+    (ik.typical_link_length). q: None (current state), a dict, a full array in
+    joint_names order, or one angle per entry of roles, in its order. The robot's
+    state is not changed.
     """
-    names = leg_joint_names(robot, side, joints)
-    lines = _axis_lines(robot, names, _leg_state(robot, names, q))
-    foot = next(link.name for link in robot.links if link.joint_name == names[5])
-    length = typical_link_length(robot, foot)
-    yaw, roll, ankle_roll = lines[names[0]], lines[names[1]], lines[names[5]]
-    return {
-        FAMILIES[0]: _knee_distance(lines, names),
-        FAMILIES[1]: _line_distance(yaw, ankle_roll, length),
-        FAMILIES[2]: _line_distance(roll, ankle_roll, length),
-    }
+    roles = leg_roles(robot, roles)
+    lines = _axis_lines(robot, roles.values(), _leg_state(robot, tuple(roles.values()), q))
+    line = {role: lines[joint] for role, joint in roles.items()}
+    distances = {}
+    for family in applicable_families(roles):
+        if family == STRAIGHT_KNEE:
+            distances[family] = _knee_distance(*(line[role] for role in FAMILY_ROLES[family]))
+        else:
+            first, second = FAMILY_ROLES[family]
+            ankle = next(link.name for link in robot.links if link.joint_name == roles[second])
+            distances[family] = _line_distance(line[first], line[second], typical_link_length(robot, ankle))
+    return distances
 
 
-def classify_leg_posture(robot, side: str, q=None, tol: float = 1e-3,
-                         joints=None) -> list[SingularFamily]:
+def classify_leg_posture(robot, roles: Mapping[str, str], q=None, tol: float = 1e-3) -> list[SingularFamily]:
     """The lecture's singular families the leg is at or near (distance ≤ tol), nearest first.
 
     Geometric tests on the joint axes (see leg_posture_distances): knee angle for
     "straight knee", coincidence of axis lines for the two aligned-axes families.
-    An empty list means none is within tol. Works for any leg with joints
-    hip_yaw, hip_roll, hip_pitch, knee, ank_pitch, ank_roll (OP3, textbook biped).
+    An empty list means none is within tol. roles: the leg's joints by role
+    (RobotSpec.leg_roles[side]); only the families whose roles the leg has are tested.
     """
-    distances = leg_posture_distances(robot, side, q, joints)
+    distances = leg_posture_distances(robot, roles, q)
     hits = [SingularFamily(name, d) for name, d in distances.items() if d <= tol]
     return sorted(hits, key=lambda hit: hit.distance)

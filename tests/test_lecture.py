@@ -13,7 +13,11 @@ from bench.lecture import jacobian_speeds as speeds
 from bench.lecture import newton_vs_lm, report_section, run_lecture
 from bench.lecture import singular_postures as singular
 from bench.lecture._common import make_leg
+from bench.lecture.slides import lecture_figures
 from bench.workloads import line_residual
+from robots import get_robot_spec, resolve_robot
+
+LECTURE_ROBOTS = ("textbook_biped", "op3")
 
 
 def _row(rows, approach):
@@ -24,7 +28,7 @@ def test_textbook_foot_lift_speeds_match_the_slide():
     rows = speeds.linear_algebra_rows(make_leg("textbook_biped"), "bent")
     solve = _row(rows, "solve")
     computed = [solve[c] for c in speeds.SAGITTAL_COLUMNS]
-    assert np.round(computed, 2).tolist() == list(speeds.SLIDE_SPEEDS)
+    assert np.round(computed, 2).tolist() == lecture_figures(get_robot_spec("textbook_biped"))["foot_lift_speeds"]
     # the other joints do not move, and the inverse agrees with solve
     assert solve["dq_hip_yaw"] == pytest.approx(0.0, abs=1e-12)
     assert solve["dq_ank_roll"] == pytest.approx(0.0, abs=1e-12)
@@ -64,7 +68,7 @@ def _reference(robot):
 
 
 def test_newton_diverges_and_lm_stays_in_range_on_a_short_sweep():
-    sweep = newton_vs_lm.make_sweep("textbook_biped", n_targets=21)  # 0 … 0.4 m in 20 mm steps
+    sweep = newton_vs_lm.make_sweep("textbook_biped", n_targets=21)  # the slide's 0 … 0.4 m, 20 mm steps
     knee = {m: max(abs(r["knee_deg"]) for r in newton_vs_lm.reference_sweep(sweep, m)) for m in ("newton", "lm")}
     assert knee["newton"] > 2 * 180.0
     lm = newton_vs_lm.reference_sweep(sweep, "lm")
@@ -114,14 +118,15 @@ def test_aligned_families_are_collinear_axes_inside_the_op3_limits():
     leg = make_leg("op3")
     for family, roles in singular.ALIGNED_ROLES.items():
         q = singular.singular_posture(leg, family)
-        residual, _ = line_residual(leg.robot, leg.joints, q[None], roles)
+        pair = tuple(leg.joints.index(leg.roles[role]) for role in roles)
+        residual, _ = line_residual(leg.robot, leg.joints, q[None], pair)
         assert np.linalg.norm(residual) < 1e-12
         lower, upper = leg.robot.joint_limits
         assert np.all((lower <= q) & (q <= upper))
 
 
 def test_run_lecture_quick_writes_every_output_and_the_report_section(tmp_path):
-    frames = run_lecture(tmp_path, quick=True, adapters=())
+    frames = run_lecture(tmp_path, LECTURE_ROBOTS, quick=True)
     for name, frame in frames.items():
         assert (tmp_path / f"{name}.csv").is_file() and (tmp_path / f"{name}.meta.json").is_file()
         assert len(frame) > 0

@@ -1,4 +1,5 @@
-"""Singularity measures and the lecture's singular leg postures (OP3 and textbook biped)."""
+"""Singularity measures and the lecture's singular leg postures (OP3, textbook biped, robots of
+example-robot-data whose legs have some of the roles or none)."""
 
 import numpy as np
 import pytest
@@ -6,9 +7,9 @@ import pytest
 from reference_impl import load_robot
 from bench.robot_models import closed_form_leg
 from reference_impl.singularity import (
-    FAMILIES, classify_leg_posture, leg_posture_distances, lu_pivots, measures,
+    FAMILIES, applicable_families, classify_leg_posture, leg_posture_distances, lu_pivots, measures,
 )
-from robots import get_robot_spec
+from robots import SIDES, get_robot_spec, resolve_robot
 
 ROBOTS = ("op3", "textbook_biped")
 STRAIGHT, YAW_ROLL, ROLL_ROLL = FAMILIES
@@ -84,6 +85,10 @@ def family_postures(name, side):
     return {family: np.array(q) * geo.signs for family, q in canonical.items()}
 
 
+def roles(name, side):
+    return get_robot_spec(name).leg_roles[side]
+
+
 def leg_jacobian(robot, name, side, q_leg):
     spec = get_robot_spec(name)
     Q = np.zeros((1, robot.dof))
@@ -97,7 +102,7 @@ def test_families_are_singular_and_classified(name, side):
     robot = load_robot(get_robot_spec(name).urdf)
     for family, q in family_postures(name, side).items():
         m = measures(leg_jacobian(robot, name, side, q))
-        hits = classify_leg_posture(robot, side, q)
+        hits = classify_leg_posture(robot, roles(name, side), q)
         if family is None:  # bent knee, feet level: hip and ankle roll axes are parallel
             assert m["rank"] == 6 and m["sigma_min"] > 1e-2 and m["lu_min_pivot"] > 1e-2
             assert m["qr_min_diag"] > 1e-2 and abs(m["det"]) > 1e-4 and hits == []
@@ -113,7 +118,7 @@ def test_parallel_but_offset_axes_are_not_a_singularity():
     """At the nominal posture the hip- and ankle-roll axes are parallel yet 0.2 m apart."""
     spec = get_robot_spec("op3")
     robot = load_robot(spec.urdf)
-    distances = leg_posture_distances(robot, "left", dict(spec.nominal_posture))
+    distances = leg_posture_distances(robot, spec.leg_roles["left"], dict(spec.nominal_posture))
     assert distances[ROLL_ROLL] > 1.0 and distances[STRAIGHT] > 0.5
     J = robot.jacobian_batch(robot.joint_vector(dict(spec.nominal_posture))[None], "l_leg_end")[0]
     assert measures(J)["rank"] == 6
@@ -123,9 +128,9 @@ def test_near_a_straight_knee():
     spec = get_robot_spec("op3")
     robot = load_robot(spec.urdf)
     q = np.array([0.0, 0.0, -1e-4, 2e-4, 1e-4, 0.0])  # left knee 2e-4 rad from straight
-    hits = classify_leg_posture(robot, "left", q, tol=1e-3)
+    hits = classify_leg_posture(robot, spec.leg_roles["left"], q, tol=1e-3)
     assert [h.family for h in hits] == [STRAIGHT] and hits[0].distance == pytest.approx(2e-4, rel=1e-6)
-    assert classify_leg_posture(robot, "left", q, tol=1e-5) == []
+    assert classify_leg_posture(robot, spec.leg_roles["left"], q, tol=1e-5) == []
     assert measures(leg_jacobian(robot, "op3", "left", q))["sigma_min"] < 1e-4
 
 
@@ -134,25 +139,58 @@ def test_textbook_straight_knee_jacobian_is_singular():
     for side, foot in (("left", "l_foot"), ("right", "r_foot")):
         m = measures(robot.jacobian(foot))
         assert m["rank"] == 5 and m["sigma_min"] < 1e-12 and abs(m["det"]) < 1e-15
-        assert [h.family for h in classify_leg_posture(robot, side)] == [STRAIGHT]
+        assert [h.family for h in classify_leg_posture(robot, roles("textbook_biped", side))] == [STRAIGHT]
 
 
 def test_classifier_reads_current_state_and_leaves_it():
     robot = load_robot(get_robot_spec("op3").urdf)
     robot.forward_kinematics(dict(get_robot_spec("op3").nominal_posture))
     before = robot.joint_angles()
-    assert classify_leg_posture(robot, "right") == []
+    assert classify_leg_posture(robot, roles("op3", "right")) == []
     full = np.zeros(robot.dof)
-    assert [h.family for h in classify_leg_posture(robot, "right", full)] == [STRAIGHT]
+    assert [h.family for h in classify_leg_posture(robot, roles("op3", "right"), full)] == [STRAIGHT]
     np.testing.assert_array_equal(robot.joint_angles(), before)
 
 
 def test_classifier_bad_input():
     robot = load_robot(get_robot_spec("op3").urdf)
-    with pytest.raises(ValueError, match="side must be 'left' or 'right'"):
-        classify_leg_posture(robot, "up")
+    left = dict(roles("op3", "left"))
+    with pytest.raises(ValueError, match="roles must be a mapping role -> joint name"):
+        classify_leg_posture(robot, tuple(left.values()))
+    with pytest.raises(ValueError, match="unknown leg role\\(s\\) 'ankle'"):
+        classify_leg_posture(robot, {**left, "ankle": "l_ank_roll"})
     with pytest.raises(ValueError, match="unknown joint 'l_ankle'"):
-        classify_leg_posture(robot, "left", joints=["l_hip_yaw", "l_hip_roll", "l_hip_pitch",
-                                                    "l_knee", "l_ank_pitch", "l_ankle"])
+        classify_leg_posture(robot, {**left, "ank_roll": "l_ankle"})
     with pytest.raises(ValueError, match="expected 12 joint angles"):
-        classify_leg_posture(robot, "left", np.zeros(5))
+        classify_leg_posture(robot, left, np.zeros(5))
+
+
+# -- any robot: the families its legs' roles make --------------------------------------------
+@pytest.mark.parametrize("name, families", [
+    ("talos", FAMILIES),                 # six joints of the lecture's roles
+    ("g1", (STRAIGHT,)),                 # tilted hip axes: no hip yaw or roll
+    ("simple_humanoid", (STRAIGHT,)),    # five joints: no ankle roll
+    ("bolt", ()),                        # three joints: hip roll, hip pitch, knee
+])
+def test_a_leg_has_the_families_whose_roles_it_has(name, families):
+    """A family whose roles a leg lacks is absent from the distances, never an error."""
+    spec = resolve_robot(name)
+    robot = load_robot(spec.urdf)
+    for side in SIDES:
+        roles = spec.leg_roles[side]
+        assert applicable_families(roles) == families
+        assert tuple(leg_posture_distances(robot, roles, np.zeros(robot.dof))) == families
+        assert [h.family for h in classify_leg_posture(robot, roles, np.zeros(robot.dof))] == list(families[:1])
+
+
+def test_talos_straight_knee_is_singular_and_its_bent_knee_is_not():
+    """Talos at zero has straight knees (rank 5, classified); its nominal posture is regular."""
+    spec = resolve_robot("talos")
+    robot = load_robot(spec.urdf)
+    nominal = robot.joint_vector(dict(spec.nominal_posture))
+    for side in SIDES:
+        straight = measures(robot.jacobian_batch(np.zeros((1, robot.dof)), spec.feet[side])[0])
+        bent = measures(robot.jacobian_batch(nominal[None], spec.feet[side])[0])
+        assert straight["rank"] == 5 and straight["sigma_min"] < 1e-12
+        assert bent["rank"] == 6 and bent["sigma_min"] > 1e-3
+        assert classify_leg_posture(robot, spec.leg_roles[side], nominal) == []

@@ -82,7 +82,7 @@ def sigma_min(leg, q) -> float:
 def reference_distance(robot, q, side, family) -> float:
     """reference_impl.singularity's own distance of the leg posture to the family."""
     ref = reference_robot(robot)
-    distances = singularity.leg_posture_distances(ref, side, q, get_robot_spec(robot).leg_joints[side])
+    distances = singularity.leg_posture_distances(ref, get_robot_spec(robot).leg_roles[side], q)
     return distances[SINGULAR_FAMILIES[family]]
 
 
@@ -150,7 +150,7 @@ def test_collinear_solutions_are_exactly_singular(robot, family, side):
     for q in Q:
         assert reference_distance(robot, q, side, family) < 1e-9
         assert sigma_min(leg, q) < 1e-9
-        hits = singularity.classify_leg_posture(ref, side, q, joints=leg.joints)
+        hits = singularity.classify_leg_posture(ref, leg.roles, q)
         assert SINGULAR_FAMILIES[family] in {hit.family for hit in hits}
 
 

@@ -1,16 +1,17 @@
-"""The lecture's experiments, reproduced on the textbook biped and the OP3 legs.
+"""The lecture's experiments, reproduced on every robot of the run where they apply.
 
     from bench.lecture import run_lecture, report_section
-    frames = run_lecture(Path("results"), quick=False)   # CSVs + PNGs into results/
+    frames = run_lecture(Path("results"), ("textbook_biped", "op3"), quick=False)  # CSVs + PNGs
     markdown = report_section(Path("results"))            # the REPORT.md section
 
 Three experiments, one module each:
   jacobian_speeds    q̇ = J⁻¹ẋ for a foot lifted at 0.1 m/s, bent and straight leg
   singular_postures  the three singular families, every detection measure, its cost
   newton_vs_lm       the lecture's figure: Newton diverges through the singularity, LM does not
-Output (results/): lecture_jacobian_speeds.csv, singularity_measures.csv (+ .png),
-singularity_measure_cost.csv, newton_vs_lm_<robot>.csv (+ .png), newton_vs_lm_summary.csv,
-each CSV with its run-metadata sidecar (bench.results).
+A robot whose leg lacks the joints an experiment needs (by role: robots.spec.ROLES) gets a
+row saying `not applicable: <why>`. Output (results/): lecture_jacobian_speeds.csv,
+singularity_measures.csv (+ .png), singularity_measure_cost.csv, newton_vs_lm_<robot>.csv
+(+ .png), newton_vs_lm_summary.csv, each CSV with its run-metadata sidecar (bench.results).
 """
 
 from __future__ import annotations
@@ -21,28 +22,28 @@ from pathlib import Path
 import pandas as pd
 
 from ..results import atomic_write_bytes
-from ._common import PEERS, ROBOTS, write_csv
+from ._common import write_csv
 from .markdown import report_section
 
-__all__ = ["run_lecture", "run_step", "report_section", "OUTPUT_TABLES", "OUTPUT_PLOTS"]
+__all__ = ["run_lecture", "run_step", "report_section", "REFERENCE_ADAPTER"]
 
-OUTPUT_TABLES = ("lecture_jacobian_speeds", "singularity_measures", "singularity_measure_cost",
-                 *(f"newton_vs_lm_{r}" for r in ROBOTS), "newton_vs_lm_summary")
-OUTPUT_PLOTS = ("singularity_measures", *(f"newton_vs_lm_{r}" for r in ROBOTS))
+REFERENCE_ADAPTER = "reference"  # the reference's own IK, always in the foot-lift table
 
 
-def run_lecture(out_dir: Path, quick: bool = False, *, adapters: Sequence[str] | None = None,
-                robots: Sequence[str] = ROBOTS) -> dict[str, pd.DataFrame]:
-    """Run the three experiments; write their CSVs (atomically, with metadata) and PNGs to out_dir.
+def run_lecture(out_dir: Path, robots: Sequence[str], quick: bool = False, *,
+                adapters: Sequence[str] = ()) -> dict[str, pd.DataFrame]:
+    """Run the three experiments on robots (names get_robot_spec resolves); write their CSVs
+    (atomically, with metadata) and PNGs to out_dir.
 
     quick: 21 sweep targets instead of 81, 12 instead of 30 offsets per side of each
-    singular family, fewer timing repeats. adapters: the peer libraries (default all
-    three peers; () runs the reference only). Returns {table name: DataFrame}.
+    singular family, fewer timing repeats. adapters: the libraries whose IK joins the
+    reference's (those that offer none are left out; () runs the reference only).
+    Returns {table name: DataFrame}.
     """
     from . import jacobian_speeds, newton_vs_lm, plots, singular_postures
 
     out_dir = Path(out_dir)
-    peers = tuple(PEERS if adapters is None else adapters)
+    peers = tuple(name for name in adapters if name != REFERENCE_ADAPTER)
     settings = {"quick": quick, "peers": list(peers), "robots": list(robots)}
     frames: dict[str, pd.DataFrame] = {}
 
@@ -51,8 +52,10 @@ def run_lecture(out_dir: Path, quick: bool = False, *, adapters: Sequence[str] |
         write_csv(frame, out_dir, name, quick, extra={"lecture": settings})
         if png is not None:
             atomic_write_bytes(out_dir / f"{name}.png", png)
+        else:  # no figure (nothing ran): no stale one from an earlier run either
+            (out_dir / f"{name}.png").unlink(missing_ok=True)
 
-    save("lecture_jacobian_speeds", jacobian_speeds.jacobian_speeds(robots, ("reference", *peers)))
+    save("lecture_jacobian_speeds", jacobian_speeds.jacobian_speeds(robots, (REFERENCE_ADAPTER, *peers)))
 
     measures = singular_postures.singularity_measures(robots, n=12 if quick else 30)
     save("singularity_measures", measures, plots.singularity_measures_figure(measures))
@@ -69,12 +72,10 @@ def run_lecture(out_dir: Path, quick: bool = False, *, adapters: Sequence[str] |
 
 
 def run_step(ctx) -> list[Path]:
-    """The benchmark CLI's `lecture` step: the peers among ctx.libraries, the lecture's robots among
-    ctx.robots. Both profiles run the lecture's own setup (81 targets in 5 mm steps, the full
-    measure sweeps): it takes about 20 s, and a figure is only a reproduction at the slide's
-    resolution. Returns the files written."""
-    peers = tuple(name for name in ctx.libraries if name in PEERS)
-    robots = tuple(name for name in ROBOTS if name in ctx.robots)
-    frames = run_lecture(ctx.out, quick=False, adapters=peers, robots=robots)
-    pngs = [ctx.out / f"{name}.png" for name in OUTPUT_PLOTS]
+    """The benchmark CLI's `lecture` step on every robot of ctx.robots, with the libraries of
+    ctx.libraries that offer IK. Both profiles run the lecture's own setup (81 targets, the
+    full measure sweeps): a figure is only a reproduction at the slide's resolution.
+    Returns the files written."""
+    frames = run_lecture(ctx.out, tuple(ctx.robots), quick=False, adapters=tuple(ctx.libraries))
+    pngs = [ctx.out / f"{name}.png" for name in frames]
     return [ctx.out / f"{name}.csv" for name in frames] + [p for p in pngs if p.is_file()]

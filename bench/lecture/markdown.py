@@ -8,11 +8,11 @@ import pandas as pd
 
 from ..results import read_table
 from .jacobian_speeds import SAGITTAL_COLUMNS as SAGITTAL
-from .jacobian_speeds import SLIDE_SPEEDS
 
-TEXT_COLUMNS = ("robot", "side", "posture", "pitch_deg", "approach", "kind", "library", "method", "status",
-                "message", "family", "swept_joint", "posture_deg", "measure", "computed_by", "flagged",
-                "missed", "false_alarms", "warm_start", "note", "classified")
+TEXT_COLUMNS = ("robot", "side", "posture", "pitch_deg", "targets", "approach", "kind", "library", "method",
+                "status", "message", "dq_by_joint", "family", "swept_joint", "jacobian", "posture_deg", "measure",
+                "computed_by", "flagged", "missed", "false_alarms", "warm_start", "note", "classified", "sweep")
+NOT_APPLICABLE = "not applicable"
 
 
 def _read(out_dir: Path, name: str) -> pd.DataFrame | None:
@@ -28,6 +28,25 @@ def _missing(name: str) -> str:
     return f"_Not run: results/{name}.csv is missing (run `python -m bench run` with the lecture step)._\n"
 
 
+def _robots(frame: pd.DataFrame) -> list[str]:
+    """The robots of a table, in its order."""
+    return [r for r in dict.fromkeys(frame["robot"]) if isinstance(r, str)]
+
+
+def _ok(frame: pd.DataFrame) -> pd.DataFrame:
+    """The rows that ran (status neither "not applicable" nor "not found")."""
+    status = frame["status"].fillna("").astype(str)
+    return frame[~status.str.startswith((NOT_APPLICABLE, "not found"))]
+
+
+def _skipped(frame: pd.DataFrame, what: str = "") -> list[str]:
+    """Markdown bullets "- robot[, what]: not applicable: ..." for the rows that did not run."""
+    status = frame["status"].fillna("").astype(str)
+    rows = frame[status.str.startswith((NOT_APPLICABLE, "not found"))]
+    lines = [f"- {r['robot']}{', ' + str(r[what]) if what else ''}: {r['status']}" for r in rows.to_dict("records")]
+    return lines + [""] if lines else []
+
+
 def jacobian_section(out_dir: Path) -> str:
     df = _read(out_dir, "lecture_jacobian_speeds")
     if df is None:
@@ -37,24 +56,32 @@ def jacobian_section(out_dir: Path) -> str:
         "",
         "Lecture: right leg at hip pitch −30°, knee 60°, ankle pitch −30°; lifting the foot straight up "
         "at 0.1 m/s (q̇ = J⁻¹ẋ, ẋ = [0, 0, 0.1, 0, 0, 0], 6×6 foot Jacobian) takes about "
-        "−0.33, 0.67, −0.33 rad/s. Computed (numpy.linalg.solve; angles about +y, the lecture's signs — "
-        "the OP3 right leg's URDF hip-pitch and knee axes are −y, so its joint speeds have the opposite sign):",
+        "−0.33, 0.67, −0.33 rad/s. Computed on each robot of the run (numpy.linalg.solve; the other "
+        "joints at the nominal posture; angles about +y, the lecture's signs, so a joint whose URDF axis "
+        "is −y has the opposite joint speed; a knee that bends the other way gets the mirrored posture, "
+        "`pitch_deg`; a position-only leg uses the position rows and ẋ = v, and its non-square J has no "
+        "inverse, so it is shown by the pseudo-inverse). Rows `slide`: the lecture's figure, where the "
+        "robot's data holds it:",
         "",
     ]
-    bent = df[(df["posture"] == "bent") & (df["approach"] == "solve")]
-    table = bent[["robot", *SAGITTAL, "det", "sigma_min", "condition"]].copy()
-    slide = pd.DataFrame([{"robot": "slide (textbook biped)", **dict(zip(SAGITTAL, SLIDE_SPEEDS))}])
-    both = pd.concat([slide, table], ignore_index=True).astype(object).where(lambda f: f.notna(), "")
-    lines += [_md(both, ".4g"), ""]
-    lines += ["All six joint speeds (rad/s, URDF joint signs), bent posture:", ""]
-    lines += [_md(bent[["robot", *[c for c in df.columns if c.startswith("dq_")]]], ".4g"), ""]
+    lines += _skipped(df)
+    ran = _ok(df)
+    bent = ran[ran["posture"] == "bent"]
+    square = bent.groupby("robot")["status"].transform(lambda st: not st.astype(str).str.startswith(NOT_APPLICABLE).any())
+    shown = bent[(bent["approach"] == "slide") | ((bent["approach"] == "solve") & square)
+                 | ((bent["approach"] == "pinv") & ~square)]
+    table = shown[["robot", "approach", "pitch_deg", "targets", *SAGITTAL, "det", "sigma_min", "condition"]]
+    lines += [_md(table.astype(object).where(table.notna(), ""), ".4g"), ""]
+    computed = bent[bent["kind"] == "linear algebra"]
+    lines += ["Every leg joint's speed (rad/s, URDF joint signs) by each approach, bent posture:", ""]
+    lines += [_md(computed[["robot", "approach", "status", "dq_by_joint"]], ".4g"), ""]
     lines += [
         "Straight leg (0°, 0°, 0°) — the slide shows NaN and \"matrix is singular to working precision\". "
         "What each approach does (IK steps: one iteration toward the foot 1 mm higher, Δq / 0.01 s; "
         "residual = ‖J q̇ − ẋ‖ at the posture):",
         "",
     ]
-    straight = df[df["posture"] == "straight"]
+    straight = ran[ran["posture"] == "straight"]
     cols = ["robot", "approach", "status", "finite", "max_abs_dq", *SAGITTAL, "velocity_residual"]
     straight = straight.assign(status=[_outcome(r) for r in straight.to_dict("records")])
     lines += [_md(straight[cols], ".3g"), ""]
@@ -74,20 +101,26 @@ def singularity_section(out_dir: Path) -> str:
     lines = [
         "### Singular postures and their detection",
         "",
-        "Each family built exactly (knee 0, or the two axes made collinear), then one joint swept "
-        "through it; the measures vs distance (results/singularity_measures.csv):",
+        "Each family a robot's leg has (by the roles of its joints) built exactly (the knee straight, or "
+        "the two axes made collinear), then one joint swept through it; the measures of the foot "
+        "Jacobian (6×n, or 3×n for a position-only leg) vs distance (results/singularity_measures.csv):",
         "",
         "![singularity measures](singularity_measures.png)",
         "",
-        "At the singular posture (offset 0):",
-        "",
     ]
-    at = df[df["offset"] == 0]
-    lines += [_md(at[["robot", "family", "swept_joint", "det", "rank", "lu_min_pivot", "qr_min_diag",
+    lines += _skipped(df, "family")
+    at = _ok(df)
+    at = at[at["offset"] == 0]
+    lines += ["At the singular posture (offset 0):", ""]
+    lines += [_md(at[["robot", "family", "swept_joint", "jacobian", "det", "rank", "lu_min_pivot", "qr_min_diag",
                       "sigma_min", "condition", "manipulability", "within_limits"]], ".3g"), ""]
+    if not _ok(cost).shape[0]:
+        return "\n".join(lines + [f"Cost of the measures: {cost['status'].iloc[0]}.", ""])
+    cost = _ok(cost)
     lines += [
-        "Cost per 6×6 Jacobian (median of repeats, one run, this machine) and whether each measure "
-        "flagged each singular point (rank < 6; condition > 1e10 × nominal; the others < 1e-10 × "
+        "Cost per 6×6 Jacobian (the robots of the run with 6-joint legs; median of repeats, one run, "
+        "this machine) and whether each measure "
+        "flagged each singular point (rank below the nominal's; condition > 1e10 × nominal; the others < 1e-10 × "
         "their nominal-posture value); `false_alarms` = sweep points at least 1e-6 rad from the singular "
         "posture that the measure flagged anyway:",
         "",
@@ -127,42 +160,39 @@ def sweep_section(out_dir: Path) -> str:
     summary = _read(out_dir, "newton_vs_lm_summary")
     if summary is None:
         return _missing("newton_vs_lm_summary")
-    robots = [r for r in dict.fromkeys(summary["robot"]) if isinstance(r, str)]
     lines = [
         "### Newton vs Levenberg-Marquardt through the singularity",
         "",
-        "The foot moves forward from the nominal posture past the straight-knee singularity and out of "
-        f"reach ({_sweep_extent(out_dir, robots)}; the lecture: 0 … 0.4 m in 5 mm steps on the textbook "
-        "biped, scaled here by the leg length, 0.22015/0.6, on the OP3); each "
-        "target warm-started from the previous answer, at most 10 iterations, Newton's step × 0.9; LM with "
-        "Sugihara's weights (Kajita's on the textbook biped, scaled by (l/0.3)² on the OP3: "
-        "reference_impl.ik.lm_weights). The slide: Newton's knee \"reaches over 8000 degrees\", LM stays "
-        "bounded. Dotted: the closed form (reference_impl.analytic); where the target is out of reach it is "
+        "The foot moves from the nominal posture past the straight-knee singularity and out of reach: "
+        "along the lecture's direction where the robot's data holds the slide's sweep (0 … 0.4 m forward "
+        "in 5 mm steps), else along the leg's own straightening direction (hip pitch to ankle at the "
+        "nominal posture) to full reach and half as far again; each target warm-started from the previous "
+        "answer, at most 10 iterations, Newton's step × 0.9; LM with Sugihara's weights (Kajita's, "
+        "scaled by (l/0.3)² with l the robot's typical link length: reference_impl.ik.lm_weights). The "
+        "slide: Newton's knee \"reaches over 8000 degrees\", LM stays bounded. Dotted: the closed form "
+        "(reference_impl.analytic, where the leg has its structure); where the target is out of reach it is "
         "drawn as the closed form returns it (the table's note says what that is). `bounded`: every pitch "
         "angle finite and within ±180°; errors by the reference forward kinematics; `reachable`: met to "
-        "1e-6 by at least one solver.",
+        "1e-6 by at least one solver (position only for a position-only leg).",
         "",
     ]
-    for robot in robots:
-        lines += [f"![Newton vs LM, {robot}](newton_vs_lm_{robot}.png)", ""]
-    cols = ["robot", "library", "method", "max_abs_knee_deg", "bounded", "steps_beyond_180deg",
-            "steps_nonfinite", "reachable_reached", "reachable_targets", "final_position_error_m",
-            "all_within_limits", "status", "note"]
-    lines += [_md(summary[[c for c in cols if c in summary.columns]], ".4g"), ""]
+    for robot in _robots(summary):
+        rows = summary[summary["robot"] == robot]
+        lines += [f"#### {robot}", ""]
+        ran = _ok(rows)
+        sweep = ran["sweep"].dropna() if "sweep" in ran.columns else ran["robot"].iloc[:0]
+        if len(sweep):
+            lines += [f"Sweep: {sweep.iloc[0]}.", "", f"![Newton vs LM, {robot}](newton_vs_lm_{robot}.png)", ""]
+        for r in rows[~rows.index.isin(ran.index)].to_dict("records"):
+            who = " ".join(str(r[k]) for k in ("library", "method") if isinstance(r[k], str) and r[k])
+            lines.append(f"- {who or 'the sweep'}: {r['status']}")
+        lines += [""] if len(rows) > len(ran) else []
+        cols = ["library", "method", "max_abs_knee_deg", "bounded", "steps_beyond_180deg", "steps_nonfinite",
+                "reachable_reached", "reachable_targets", "final_position_error_m", "all_within_limits",
+                "status", "note"]
+        if len(ran):
+            lines += [_md(ran[[c for c in cols if c in ran.columns]], ".4g"), ""]
     return "\n".join(lines)
-
-
-def _sweep_extent(out_dir: Path, robots) -> str:
-    """ "robot: 0 … x m, n targets (step mm)" for each robot's sweep CSV."""
-    parts = []
-    for robot in robots:
-        sweep = _read(out_dir, f"newton_vs_lm_{robot}")
-        if sweep is None:
-            continue
-        dx = sweep.loc[sweep["step"] >= 0, "dx"].drop_duplicates().sort_values()
-        if len(dx) > 1:
-            parts.append(f"{robot}: 0 … {dx.max():.4g} m, {len(dx)} targets ({(dx.iloc[1] - dx.iloc[0]) * 1e3:.3g} mm)")
-    return "; ".join(parts) or "sweep tables missing"
 
 
 def report_section(out_dir: Path) -> str:

@@ -6,16 +6,23 @@ warm-started from the previous solution with at most 10 iterations, Newton's
 step scaled by 0.9. Newton's angles blow up (the slide: the knee "reaches over
 8000 degrees"); LM (Sugihara's weights) stays bounded; the closed form is shown
 dotted. Here the same sweep for the reference Newton, LM and DLS, the closed
-form, and every peer library's IK (bench/adapters, same warm start and
-iteration budget); errors are recomputed by the reference forward kinematics.
+form (where the leg has its structure), and every IK library of the run
+(bench/adapters, same warm start and iteration budget); errors are recomputed
+by the reference forward kinematics.
 
-Setup (textbook biped, right leg, world = BODY): start hip pitch −25°, knee 50°,
-ankle pitch −25° (spec.nominal_posture); targets = the start foot pose with x
-moved forward by 0 … 0.4 m in 5 mm steps (81 targets), height and orientation
-fixed. OP3: start at its nominal posture, the same 81 targets with the distance
-scaled by the leg-length ratio (0.22015 m / 0.6 m: 0 … 0.1468 m in 1.83 mm steps).
-LM uses reference_impl.ik.lm_weights: Kajita's W_E and w̄ on the textbook biped,
-scaled by (l / 0.3 m)² on the OP3 (l = 0.11015 m, its thigh).
+Setup (right leg, world = base link): start at the nominal posture
+(spec.nominal_posture, knees bent); the targets are the start foot pose moved
+along a straightening direction by 0 … D, height/orientation otherwise held:
+  * a robot whose data holds the lecture's sweep (bench.lecture.slides, the
+    textbook biped: forward, 0 … 0.4 m in 5 mm steps, 81 targets) uses it;
+  * any other robot stretches its own leg: u = (a − h)/|a − h| at the nominal
+    posture, h the hip-pitch joint origin, a the ankle (ankle-pitch origin, or the
+    foot frame), from r₀ = |a − h| to full reach r = thigh + shank
+    (Leg.leg_length) and PAST_REACH times as far again: D = (r − r₀)(1 + PAST_REACH).
+LM uses reference_impl.ik.lm_weights: Kajita's W_E and w̄ scaled by the robot's
+typical link length, (l / 0.3 m)². A position-only leg (fewer than 6 joints) gets
+position targets (IKSettings(orientation=False)); the reference's solve_ik takes
+6-D poses only, so its rows there say "not applicable".
 """
 
 from __future__ import annotations
@@ -29,19 +36,21 @@ import pandas as pd
 from reference_impl import ik
 from reference_impl.rotation import rotation_angle
 
-from ..adapters import IKSettings
 from ..ik_protocol import IKProtocolSettings
-from ._common import PEERS, PITCH_NAMES, Leg, exception_text, make_leg, open_adapters
+from ._common import PITCH_ROLES, Leg, exception_text, make_leg, open_ik_adapters
+from .slides import lecture_figures
 
-TEXTBOOK_SWEEP = 0.4  # m, the lecture's forward distance
-TEXTBOOK_STEP = 0.005  # m
+LECTURE_TARGETS = 81  # the lecture's figure: 0 … 0.4 m in 5 mm steps
+QUICK_TARGETS = 21
+PAST_REACH = 0.5  # a robot's own sweep goes this fraction of (reach − start distance) beyond full reach
+NEEDED_ROLES = ("hip_pitch", "knee")
 MAX_ITER = 10  # iterations per target (warm start from the previous target's answer)
 NEWTON_STEP = 0.9  # η, Newton's step scale in the lecture's figure
 TOL = 1e-10  # the reference's ‖err‖ tolerance and the peers' position/rotation tolerances
 REFERENCE_METHODS = ("newton", "lm", "dls")
 BOUND_DEG = 180.0  # "bounded": every pitch angle finite and within ±180°
 REACHED_TOL = 1e-6  # m and rad: a reachable target counts as reached below this
-ANGLE_COLUMNS = [f"{n}_deg" for n in PITCH_NAMES]
+ANGLE_COLUMNS = [f"{n}_deg" for n in PITCH_ROLES]
 LIMIT_TOL = IKProtocolSettings().joint_limit_tol  # rad beyond a limit still counted inside, as the IK protocol
 
 
@@ -50,27 +59,59 @@ class Sweep:
     """The targets of one robot's sweep (right leg)."""
 
     leg: Leg
-    dx: np.ndarray  # forward offsets from the start foot position, m
+    moved: np.ndarray  # distance of each target from the start foot position along direction, m
     targets: np.ndarray  # (n, 4, 4) foot poses in the root frame
     q_start: np.ndarray  # full joint vector (the nominal posture)
-    scale: float  # leg length / textbook leg length
+    direction: np.ndarray  # unit 3-vector, base frame
+    origin: str  # where the direction comes from: "the lecture's" or "the leg's"
+    full_reach: float  # m moved at which the leg is straight (NaN for the lecture's sweep)
 
 
-def make_sweep(robot_name: str, n_targets: int = 81, side: str = "right") -> Sweep:
-    """Start at the nominal posture; move the foot forward by 0 … 0.4 m × leg-length ratio."""
+def sweep_unavailable(leg: Leg) -> str:
+    """"" when the sweep applies to the leg, else "not applicable: <why>"."""
+    why = leg.lacks(NEEDED_ROLES)
+    if why or lecture_figures(leg.spec).get("sweep_direction"):
+        return why
+    if _straightening(leg)[2] <= 0.0:
+        return (f"not applicable: the {leg.side} leg of {leg.name} is straight at its nominal posture "
+                "(its knee cannot bend within its limits), so there is no singularity ahead to sweep through")
+    return ""
+
+
+def _straightening(leg: Leg) -> tuple[np.ndarray, float, float]:
+    """(u, D, r − r₀): the leg's straightening direction at the nominal posture, the sweep length
+    and the distance to full reach (see the module docstring)."""
+    q = leg.nominal()
+    hip = leg.joint_point("hip_pitch", q)
+    along = leg.ankle_point(q) - hip
+    short = leg.leg_length() - float(np.linalg.norm(along))
+    return along / np.linalg.norm(along), short * (1.0 + PAST_REACH), short
+
+
+def make_sweep(robot_name: str, n_targets: int = LECTURE_TARGETS, side: str = "right") -> Sweep:
+    """Start at the nominal posture; move the foot along the straightening direction (the
+    lecture's where the robot's data holds it) by 0 … D in n_targets steps."""
     leg = make_leg(robot_name, side)
-    scale = leg.leg_length() / make_leg("textbook_biped", side).leg_length()
-    dx = np.linspace(0.0, TEXTBOOK_SWEEP * scale, n_targets)
+    why = sweep_unavailable(leg)
+    if why:
+        raise ValueError(f"{robot_name}: the Newton-vs-LM sweep is {why}")
+    figures = lecture_figures(leg.spec)
+    if "sweep_direction" in figures:
+        direction = np.asarray(figures["sweep_direction"], dtype=float)
+        direction, length, reach, origin = direction / np.linalg.norm(direction), figures["sweep_distance"], np.nan, \
+            "the lecture's"
+    else:
+        (direction, length, reach), origin = _straightening(leg), "the leg's"
+    moved = np.linspace(0.0, length, n_targets)
     q_start = leg.nominal()
-    start = leg.foot_pose(q_start)
-    targets = np.repeat(start[None], n_targets, axis=0)
-    targets[:, 0, 3] += dx
-    return Sweep(leg, dx, targets, q_start, scale)
+    targets = np.repeat(leg.foot_pose(q_start)[None], n_targets, axis=0)
+    targets[:, :3, 3] += moved[:, None] * direction
+    return Sweep(leg, moved, targets, q_start, direction, origin, reach)
 
 
 def default_targets(quick: bool) -> int:
-    """81 targets (5 mm steps on the textbook biped); quick: 21 (20 mm steps)."""
-    return 21 if quick else int(round(TEXTBOOK_SWEEP / TEXTBOOK_STEP)) + 1
+    """81 targets (the lecture's 5 mm steps on the textbook biped); quick: 21."""
+    return QUICK_TARGETS if quick else LECTURE_TARGETS
 
 
 def _row(sweep: Sweep, i: int, library: str, method: str, q: np.ndarray, iterations, converged,
@@ -86,14 +127,22 @@ def _row(sweep: Sweep, i: int, library: str, method: str, q: np.ndarray, iterati
     lower, upper = leg.robot.joint_limits
     cols = leg.columns
     within = bool(finite and np.all((lower[cols] - LIMIT_TOL <= q[cols]) & (q[cols] <= upper[cols] + LIMIT_TOL)))
+    reached = bool(pos_err <= REACHED_TOL and (rot_err <= REACHED_TOL or not leg.full_pose))
     return {
         "robot": leg.name, "side": leg.side, "library": library, "method": method, "step": i,
-        "dx": float(sweep.dx[i]), "target_x": float(sweep.targets[i][0, 3]),
+        "moved": float(sweep.moved[i]), **dict(zip(("target_x", "target_y", "target_z"), sweep.targets[i][:3, 3])),
+        "targets": leg.spec.target_kind(leg.side),
         **dict(zip(ANGLE_COLUMNS, np.degrees(leg.sagittal(q)))),
-        "position_error": pos_err, "rotation_error": rot_err, "finite": finite,
+        "position_error": pos_err, "rotation_error": rot_err, "reached": reached, "finite": finite,
         "within_limits": within, "iterations": iterations, "converged": converged,
         "warm_start": warm_start, "ik_joint_limits": ik_joint_limits, "message": message,
     }
+
+
+def _not_run(robot: str, library: str, method: str, why: str) -> dict:
+    """A table row for a solver that does not run on this robot (step −1, the reason as message)."""
+    return {"robot": robot, "library": library, "method": method, "step": -1, "finite": False,
+            "ik_joint_limits": False, "message": why}
 
 
 def lecture_solve(leg: Leg, target: np.ndarray, method: str, q0: np.ndarray, max_iter: int = MAX_ITER,
@@ -125,20 +174,25 @@ def reference_sweep(sweep: Sweep, method: str, max_iter: int = MAX_ITER) -> list
 def analytic_sweep(sweep: Sweep) -> list[dict]:
     """The closed form per target (no warm start): the lecture's dotted line. Out of reach,
     reference_impl.analytic says so (success False) and returns its fallback answer, recorded as is
-    (the summary's note says which: NaN, or Kajita's clipped straight leg)."""
+    (the summary's note says which: NaN, or Kajita's clipped straight leg). A leg without the
+    closed form's structure gets one row saying why (bench.robot_models)."""
     from reference_impl.analytic import leg_ik
 
-    from ..robot_models import closed_form_leg
+    from ..robot_models import ClosedFormNotApplicable, closed_form_leg
 
     leg, rows = sweep.leg, []
+    try:
+        geometry = closed_form_leg(leg.name, leg.side)
+    except ClosedFormNotApplicable as exc:
+        return [_not_run(leg.name, "reference", "analytic", str(exc))]
     for i, target in enumerate(sweep.targets):
         q = sweep.q_start.copy()
         try:
-            res = leg_ik(closed_form_leg(leg.spec.name, leg.side), target)
+            res = leg_ik(geometry, target)
             for joint, angle in res.q.items():
                 q[leg.robot.joint_index(joint)] = angle
             iterations, converged, message = res.iterations, res.success, res.message
-        except Exception as exc:  # e.g. no closed form for this robot
+        except Exception as exc:  # a failure of the closed form is a table cell
             q[leg.columns] = np.nan
             iterations, converged, message = 0, False, exception_text(exc)
         rows.append(_row(sweep, i, "reference", "analytic", q, iterations, converged, message, "none (closed form)"))
@@ -147,8 +201,8 @@ def analytic_sweep(sweep: Sweep) -> list[dict]:
 
 def adapter_sweep(sweep: Sweep, name: str, adapter, method: str, max_iter: int = MAX_ITER) -> list[dict]:
     """A library's IK along the path, warm-started from its previous (last finite) answer."""
-    settings = IKSettings(position_tol=TOL, rotation_tol=TOL, max_iter=max_iter, time_limit=10.0)
     leg, q_warm, rows = sweep.leg, sweep.q_start.copy(), []
+    settings = leg.ik_settings(position_tol=TOL, rotation_tol=TOL, max_iter=max_iter, time_limit=10.0)
     warm, limited = "previous answer", adapter.capabilities.ik_joint_limits
     for i, target in enumerate(sweep.targets):
         try:
@@ -164,32 +218,47 @@ def adapter_sweep(sweep: Sweep, name: str, adapter, method: str, max_iter: int =
     return rows
 
 
-def sweep_frame(robot_name: str, n_targets: int, adapters: Sequence[str] = PEERS) -> pd.DataFrame:
-    """The newton_vs_lm_<robot> table: every method's angles and errors per target."""
+def sweep_frame(robot_name: str, n_targets: int, adapters: Sequence[str] = ()) -> pd.DataFrame:
+    """The newton_vs_lm_<robot> table: every method's angles and errors per target; rows of step
+    −1 for what does not run (the whole sweep on a leg it does not apply to, the reference's
+    methods on a position-only leg, a library that cannot open). adapters: the run's libraries
+    (those without IK are left out)."""
+    leg = make_leg(robot_name)
+    why = sweep_unavailable(leg)
+    if why:
+        return pd.DataFrame([_not_run(robot_name, "", "", why)])
     sweep = make_sweep(robot_name, n_targets)
     rows = []
     for method in REFERENCE_METHODS:
-        rows += reference_sweep(sweep, method)
+        rows += reference_sweep(sweep, method) if leg.full_pose else [_not_run(
+            robot_name, "reference", method, f"not applicable: reference_impl.ik.solve_ik solves 6-D pose targets; "
+            f"this {leg.spec.leg_dof(leg.side)}-joint leg has position targets")]
     rows += analytic_sweep(sweep)
-    for name, adapter, reason in open_adapters(adapters, robot_name):
+    for name, adapter, reason in open_ik_adapters(adapters, robot_name):
         if adapter is None:
-            rows.append({"robot": robot_name, "library": name, "method": "", "step": -1, "finite": False,
-                         "ik_joint_limits": False, "message": reason})
+            rows.append(_not_run(robot_name, name, "", reason))
             continue
         for method in adapter.ik_methods:
             rows += adapter_sweep(sweep, name, adapter, method)
     frame = pd.DataFrame(rows)
-    reachable = _reachable(frame)
-    frame["reachable"] = frame["step"].map(reachable).fillna(False).astype(bool)
+    frame["reachable"] = frame["step"].map(_reachable(frame)).fillna(False).astype(bool)
+    frame["sweep"] = describe(sweep)
     return frame
+
+
+def describe(sweep: Sweep) -> str:
+    """What the sweep is, for the tables: direction, length, where full reach lies."""
+    u = " ".join(f"{c:+.3f}" for c in sweep.direction)
+    reach = "" if np.isnan(sweep.full_reach) else f", full reach at {sweep.full_reach:.4g} m"
+    return (f"{sweep.origin} direction ({u}), 0 … {sweep.moved[-1]:.4g} m in {len(sweep.moved)} targets{reach}"
+            f" ({sweep.leg.spec.target_kind(sweep.leg.side)} targets)")
 
 
 def _reachable(frame: pd.DataFrame) -> dict[int, bool]:
     """step -> whether some solver in the table (the closed form included) met the target to
     REACHED_TOL: reachable for sure; the others are out of reach or missed by every solver."""
     ran = frame[frame["step"] >= 0]
-    met = (ran["position_error"] <= REACHED_TOL) & (ran["rotation_error"] <= REACHED_TOL)
-    return met.groupby(ran["step"]).any().to_dict()
+    return ran["reached"].astype(bool).groupby(ran["step"]).any().to_dict()
 
 
 def summarize(frame: pd.DataFrame) -> pd.DataFrame:
@@ -200,11 +269,11 @@ def summarize(frame: pd.DataFrame) -> pd.DataFrame:
         g = g.sort_values("step")
         pitch = g[ANGLE_COLUMNS].abs()
         reach = g[g["reachable"]]
-        reached = (reach["position_error"] <= REACHED_TOL) & (reach["rotation_error"] <= REACHED_TOL)
+        reached = reach["reached"].astype(bool)
         nonfinite = int((~g["finite"]).sum())
         closed_form = method == "analytic"  # out of reach it has no answer: NaN is not a divergence
         rows.append({
-            "robot": robot, "library": library, "method": method, "targets": len(g),
+            "robot": robot, "library": library, "method": method, "targets": len(g), "sweep": g["sweep"].iloc[0],
             "reachable_targets": len(reach), "reachable_reached": int(reached.sum()),
             "max_abs_knee_deg": float(g["knee_deg"].abs().max()),
             "max_abs_pitch_deg": float(pitch.max().max()),
@@ -220,7 +289,7 @@ def summarize(frame: pd.DataFrame) -> pd.DataFrame:
                      else "its IK keeps to the joint limits" if g["ik_joint_limits"].any() else ""),
         })
     for _, r in frame[frame["step"] < 0].iterrows():
-        rows.append({"robot": r["robot"], "library": r["library"], "method": "", "status": r["message"]})
+        rows.append({"robot": r["robot"], "library": r["library"], "method": r["method"], "status": r["message"]})
     return pd.DataFrame(rows)
 
 
@@ -232,4 +301,4 @@ def _closed_form_note(g: pd.DataFrame) -> str:
     answer = "no answer (NaN)" if (~out["finite"]).all() else (
         "its clipped answer (knee straight, leg pointed at the target)" if out["finite"].all()
         else "NaN at some, a finite fallback at others")
-    return f"out of reach at {len(out)} targets from dx = {out['dx'].min():.4g} m: {answer}"
+    return f"out of reach at {len(out)} targets from {out['moved'].min():.4g} m moved: {answer}"

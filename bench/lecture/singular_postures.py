@@ -5,17 +5,21 @@ knee, hip-yaw and ankle-roll axes aligned, hip-roll and ankle-roll axes
 aligned; it detects them with the Jacobian's determinant, rank, LU pivots, QR
 diagonal or singular values, and says SVD is "computationally demanding" and
 QR "less expensive and more numerically robust". Here each family is built
-exactly (knee = 0; or the two axes made collinear by Gauss-Newton), one joint
+exactly (the knee turned straight; or the two axes made collinear by
+Gauss-Newton), one joint
 is swept through it, and every measure of reference_impl.singularity is
 tabulated against the distance to the singular posture; then each measure is
 timed on the same 6×6 Jacobians and checked for flagging each singular point.
 The collinear-axes solver is bench.workloads.collinear_axes, the one the
-near-singular IK workloads start from.
+near-singular IK workloads start from. Every robot of the run takes part with
+the families its leg's roles make (reference_impl.singularity.FAMILY_ROLES: a
+3-joint leg has none, tilted hip axes no aligned-axes family); the others get
+a row saying `not applicable: <why>`. A position-only leg's measures are those
+of its 3×n position Jacobian; the timings are of the 6×6 ones.
 
 "Aligned" means collinear (the same line): two joints on one line have equal
 Jacobian columns up to sign, so J loses rank. Parallel but apart is not
-singular in general (measured: σ_min 0.003-0.2 at random configurations with parallel
-axes, on both robots).
+singular in general.
 """
 
 from __future__ import annotations
@@ -28,14 +32,14 @@ import pandas as pd
 
 from reference_impl import singularity
 
-from ..workloads import ANK_PITCH, ANK_ROLL, HIP_ROLL, HIP_YAW, KNEE, collinear_axes
+from ..workloads import collinear_axes, random_configurations
 from ._common import Leg, make_leg, median_time_us
 
 # short key -> the family's name in reference_impl.singularity (its classifier's words)
 FAMILIES = dict(zip(("straight_knee", "yaw_roll_aligned", "roll_roll_aligned"), singularity.FAMILIES))
 MEASURE_COLUMNS = ("det", "rank", "lu_min_pivot", "qr_min_diag", "sigma_min", "condition", "manipulability")
-SWEPT_ROLE = {"straight_knee": KNEE, "yaw_roll_aligned": ANK_PITCH, "roll_roll_aligned": ANK_PITCH}
-ALIGNED_ROLES = {"yaw_roll_aligned": (HIP_YAW, ANK_ROLL), "roll_roll_aligned": (HIP_ROLL, ANK_ROLL)}
+# The two roles whose axes the aligned families put on one line (reference_impl.singularity.FAMILY_ROLES).
+ALIGNED_ROLES = {key: singularity.FAMILY_ROLES[FAMILIES[key]] for key in ("yaw_roll_aligned", "roll_roll_aligned")}
 # Starting guesses (hip pitch, knee, ankle pitch about +y, degrees) that Gauss-Newton makes exact:
 # the ankle-roll axis vertical below the hip (total pitch 90°), or horizontal at hip height
 # behind it, sole upside down (total pitch 180°, hip pitch 70°: inside the OP3's ±72° limit).
@@ -44,7 +48,12 @@ SAGITTAL_GUESS = {
     "yaw_roll_aligned": (-17.19, 34.38, 72.81),
     "roll_roll_aligned": (70.0, 40.0, 70.0),
 }
+RANDOM_STARTS = 256  # in-limit starts tried (seeded) where the sagittal guess does not converge
 RELATIVE_FLAG = 1e-10  # a measure flags when it falls below 1e-10 × its nominal-posture value
+
+
+class NoSingularPosture(RuntimeError):
+    """The family's singular posture was not found inside the joint limits; str() says why."""
 
 
 def measure_values(J: np.ndarray) -> dict[str, float]:
@@ -52,19 +61,43 @@ def measure_values(J: np.ndarray) -> dict[str, float]:
     return {k: float(v) for k, v in singularity.measures(J).items()}
 
 
+def family_unavailable(leg: Leg, family: str) -> str:
+    """"" when the leg has the family's roles, else "not applicable: ..." saying which it lacks."""
+    return leg.lacks(singularity.FAMILY_ROLES[FAMILIES[family]])
+
+
 # -- the singular postures ------------------------------------------------------------
+def _aligned_indices(leg: Leg, family: str) -> tuple[int, int]:
+    """Positions in leg.joints of the two joints whose axes the family puts on one line."""
+    return tuple(sorted(leg.joints.index(leg.roles[role]) for role in ALIGNED_ROLES[family]))
+
+
 def singular_posture(leg: Leg, family: str) -> np.ndarray:
     """The exact singular posture of a family (full joint vector, inside the joint limits):
-    the sagittal guess, made exactly collinear by bench.workloads.collinear_axes for the
-    aligned-axes families."""
+    the sagittal guess with the knee made exactly straight, or made exactly collinear by
+    bench.workloads.collinear_axes for the aligned-axes families (from the guess, else from
+    seeded random in-limit starts). NoSingularPosture when none converges."""
     q = leg.sagittal_posture(SAGITTAL_GUESS[family])
-    if family in ALIGNED_ROLES:
-        Q, ok = collinear_axes(leg.robot, leg.joints, q[None], ALIGNED_ROLES[family])
-        if not ok[0]:
-            raise RuntimeError(f"{leg.name}: could not make the axes {ALIGNED_ROLES[family]} collinear "
-                               f"from the guess {SAGITTAL_GUESS[family]}")
-        q = Q[0]
-    return q
+    if family not in ALIGNED_ROLES:
+        return leg.straightened(q)
+    pair = _aligned_indices(leg, family)
+    rng = np.random.default_rng(0)
+    for starts in (q[None], random_configurations(leg.robot, RANDOM_STARTS, rng)):
+        Q, ok = collinear_axes(leg.robot, leg.joints, starts, pair)
+        if ok.any():
+            return Q[np.argmax(ok)]
+    raise NoSingularPosture(f"not found: the {leg.side} leg of {leg.name} could not make the axes of "
+                            f"{' and '.join(leg.roles[r] for r in ALIGNED_ROLES[family])} collinear inside "
+                            f"the joint limits (from the guess {SAGITTAL_GUESS[family]} and {RANDOM_STARTS} "
+                            "random starts)")
+
+
+def swept_joint(leg: Leg, family: str) -> str:
+    """The joint swept through the singular posture: the knee, or for the aligned families the
+    joint just before the second axis (the ankle pitch on the lecture's leg), which turns it off the line."""
+    if family not in ALIGNED_ROLES:
+        return leg.roles["knee"]
+    return leg.joints[_aligned_indices(leg, family)[1] - 1]
 
 
 def sweep_offsets(n: int, smallest: float = 1e-9, largest: float = 0.3) -> np.ndarray:
@@ -74,32 +107,42 @@ def sweep_offsets(n: int, smallest: float = 1e-9, largest: float = 0.3) -> np.nd
 
 
 def family_sweep(leg: Leg, family: str, offsets: np.ndarray) -> list[dict]:
-    """Measures of the foot Jacobian as the family's swept joint passes its singular value."""
-    q_sing = singular_posture(leg, family)
-    column = leg.columns[SWEPT_ROLE[family]]
+    """Measures of the foot Jacobian (its task rows: 6×n, or 3×n for a position-only leg) as the
+    family's swept joint passes its singular value; one row with the reason where the family does
+    not apply to the leg or its singular posture is not found."""
+    why = family_unavailable(leg, family)
+    try:
+        q_sing = None if why else singular_posture(leg, family)
+    except NoSingularPosture as exc:
+        why = str(exc)
+    if why:
+        return [{"robot": leg.name, "side": leg.side, "family": family, "status": why}]
+    joint = swept_joint(leg, family)
+    column = leg.robot.joint_index(joint)
     lower, upper = leg.robot.joint_limits
+    cols = leg.columns
     rows = []
     for offset in offsets:
         q = q_sing.copy()
         q[column] += offset
-        cols = leg.columns
+        J = leg.task_jacobian(q)
         rows.append({
-            "robot": leg.name, "side": leg.side, "family": family, "swept_joint": leg.joints[SWEPT_ROLE[family]],
+            "robot": leg.name, "side": leg.side, "family": family, "status": "ok", "swept_joint": joint,
+            "jacobian": f"{J.shape[0]}x{J.shape[1]}",
             "offset": float(offset), "distance": abs(float(offset)),
             "swept_angle": float(q[column]),
-            **measure_values(leg.jacobian(q)),
-            "family_distance": singularity.leg_posture_distances(leg.robot, leg.side, q, leg.joints)[FAMILIES[family]],
-            "classified": "; ".join(f.family for f in singularity.classify_leg_posture(
-                leg.robot, leg.side, q, joints=leg.joints)),
+            **measure_values(J),
+            "family_distance": singularity.leg_posture_distances(leg.robot, leg.roles, q)[FAMILIES[family]],
+            "classified": "; ".join(f.family for f in singularity.classify_leg_posture(leg.robot, leg.roles, q)),
             "within_limits": bool(np.all((lower[cols] <= q[cols]) & (q[cols] <= upper[cols]))),
             "posture_deg": " ".join(f"{np.degrees(v):.6g}" for v in q[cols]),
         })
     return rows
 
 
-def singularity_measures(robots: Sequence[str] = ("op3", "textbook_biped"), n: int = 30,
-                         side: str = "right") -> pd.DataFrame:
-    """The singularity_measures table: robot × family × offset → every measure."""
+def singularity_measures(robots: Sequence[str], n: int = 30, side: str = "right") -> pd.DataFrame:
+    """The singularity_measures table: robot × family × offset → every measure (a family that
+    does not apply to a robot's leg: one row whose status says why)."""
     offsets = sweep_offsets(n)
     rows = []
     for robot_name in robots:
@@ -111,12 +154,13 @@ def singularity_measures(robots: Sequence[str] = ("op3", "textbook_biped"), n: i
 
 # -- detection and cost ---------------------------------------------------------------
 def flags(values: dict[str, float], nominal: dict[str, float]) -> dict[str, bool]:
-    """Does each measure call this Jacobian singular? rank < 6; condition above 1e10 × its
-    nominal value; every other measure below 1e-10 × its nominal value (|det| for det)."""
+    """Does each measure call this Jacobian singular? rank below the nominal posture's (6 on a
+    6×6 leg Jacobian); condition above 1e10 × its nominal value; every other measure below
+    1e-10 × its nominal value (|det| for det)."""
     out = {}
     for k in MEASURE_COLUMNS:
         if k == "rank":
-            out[k] = values[k] < 6
+            out[k] = values[k] < nominal[k]
         elif k == "condition":
             out[k] = not values[k] < nominal[k] / RELATIVE_FLAG  # inf and NaN count as flagged
         else:
@@ -145,35 +189,51 @@ def measure_functions() -> dict[str, tuple[str, Callable[[np.ndarray], object]]]
     return out
 
 
+COST_SHAPE = (6, 6)  # the lecture's claim is about the 6×6 leg Jacobian
+
+
 def _cost_jacobians(robots: Sequence[str], side: str) -> tuple[list[np.ndarray], dict, dict]:
-    """The Jacobians timed (nominal + each singular posture per robot), their measures and nominals."""
+    """The Jacobians timed (nominal + each singular posture found, per robot whose leg Jacobian is
+    6×6), their measures and nominals."""
     Js, singular, nominal = [], {}, {}
     for robot_name in robots:
         leg = make_leg(robot_name, side)
-        J_nom = leg.jacobian(leg.nominal())
+        J_nom = leg.task_jacobian(leg.nominal())
+        if J_nom.shape != COST_SHAPE:
+            continue
         nominal[robot_name] = measure_values(J_nom)
         Js.append(J_nom)
         for family in FAMILIES:
-            J = leg.jacobian(singular_posture(leg, family))
+            if family_unavailable(leg, family):
+                continue
+            try:
+                J = leg.task_jacobian(singular_posture(leg, family))
+            except NoSingularPosture:
+                continue  # the measures table says so
             singular[(robot_name, family)] = measure_values(J)
             Js.append(J)
     return Js, singular, nominal
 
 
-def measure_cost(sweep: pd.DataFrame, robots: Sequence[str] = ("op3", "textbook_biped"),
-                 repeats: int = 25, number: int = 200, side: str = "right",
-                 far: float = 1e-6, stack: int = 1000) -> pd.DataFrame:
+def measure_cost(sweep: pd.DataFrame, robots: Sequence[str], repeats: int = 25, number: int = 200,
+                 side: str = "right", far: float = 1e-6, stack: int = 1000) -> pd.DataFrame:
     """The singularity_measure_cost table, every measure timed in this one run.
 
     time_us: µs per 6×6 Jacobian, one call per matrix (median of `repeats`, each the mean of
-    `number` passes over the timed Jacobians); time_us_stacked: µs per matrix when one call takes
-    a stack of `stack` Jacobians (numpy's batched LAPACK; empty where the function takes one
-    matrix), which separates the per-call overhead from the factorisation itself. Detection:
-    flagged at each exact singular point, false alarms at sweep points ≥ `far` rad from it.
+    `number` passes over the timed Jacobians: the robots of the run whose leg Jacobian is 6×6);
+    time_us_stacked: µs per matrix when one call takes a stack of `stack` Jacobians (numpy's
+    batched LAPACK; empty where the function takes one matrix), which separates the per-call
+    overhead from the factorisation itself. Detection: flagged at each exact singular point,
+    false alarms at sweep points ≥ `far` rad from it. One "not applicable" row when no robot
+    of the run has a 6×6 leg Jacobian.
     """
     Js, singular, nominal = _cost_jacobians(robots, side)
+    if not Js:
+        return pd.DataFrame([{"measure": "", "status": "not applicable: no robot of the run has a 6-joint leg "
+                                                        "(the lecture's 6×6 Jacobian)"}])
     stacked = np.stack([Js[i % len(Js)] for i in range(stack)])
-    away = sweep[sweep["distance"] >= far].to_dict("records")
+    ran = sweep[(sweep["status"] == "ok") & sweep["robot"].isin(list(nominal))]
+    away = ran[ran["distance"] >= far].to_dict("records")
     rows = []
     with warnings.catch_warnings():  # scipy warns on every exactly singular matrix it factorises
         warnings.simplefilter("ignore")
@@ -182,7 +242,7 @@ def measure_cost(sweep: pd.DataFrame, robots: Sequence[str] = ("op3", "textbook_
             if source not in timed:
                 timed[source] = (median_time_us(lambda: [f(J) for J in Js], repeats, number) / len(Js),
                                  _stacked_time_us(f, stacked, repeats))
-            row = {"measure": name, "computed_by": source,
+            row = {"measure": name, "status": "ok", "computed_by": source,
                    "time_us": timed[source][0], "time_us_stacked": timed[source][1]}
             key = name.split(" ")[0]
             if key in MEASURE_COLUMNS:
