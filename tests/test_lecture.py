@@ -7,6 +7,7 @@ short sweeps, outputs under tmp_path. No timing assertions.
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from bench.lecture import jacobian_speeds as speeds
@@ -142,3 +143,82 @@ def test_run_lecture_quick_writes_every_output_and_the_report_section(tmp_path):
 
 def test_report_section_says_what_is_missing(tmp_path):
     assert "Not run" in report_section(tmp_path)
+
+
+# -- any robot: each experiment runs where it applies, or says why not ---------------------
+OTHER_ROBOTS = ("talos", "simple_humanoid", "bolt")  # 6-, 5- and 3-joint legs of example-robot-data
+
+
+@pytest.fixture(scope="module")
+def other_robots():
+    return tuple(resolve_robot(name).name for name in OTHER_ROBOTS)
+
+
+def _not_applicable(status) -> bool:
+    return str(status).startswith("not applicable: ")
+
+
+def test_foot_lift_speeds_run_on_any_leg_with_a_hip_pitch_and_a_knee(other_robots):
+    """Talos: the 6×6 solve lifts the foot without turning; 5- and 3-joint legs use position rows."""
+    df = speeds.jacobian_speeds(other_robots)
+    assert set(df["robot"]) == set(other_robots) and not df["status"].astype(str).str.startswith("raised Value").any()
+    bent = df[(df["posture"] == "bent") & (df["kind"] == "linear algebra")].set_index(["robot", "approach"])
+    talos = [bent.loc[("talos", "solve"), c] for c in speeds.SAGITTAL_COLUMNS]
+    assert sum(talos) == pytest.approx(0.0, abs=1e-12) and bent.loc[("talos", "solve"), "velocity_residual"] < 1e-12
+    assert _not_applicable(bent.loc[("simple_humanoid", "solve"), "status"])  # J is 3×5
+    assert bent.loc[("simple_humanoid", "pinv"), "velocity_residual"] < 1e-12
+    assert bent.loc[("bolt", "solve"), "velocity_residual"] < 1e-12  # 3×3 position Jacobian
+    assert np.isnan(bent.loc[("bolt", "solve"), "ank_pitch_about_y"])  # bolt has no ankle pitch
+    assert (df.loc[df["posture"] == "straight", "rank"] < 6).all()
+
+
+def test_a_leg_without_a_knee_role_is_not_applicable():
+    """The foot-lift table gets one row that says why, instead of an error."""
+    spec = resolve_robot("talos")
+    leg = make_leg(spec.name)
+    leg.spec = type(spec).from_dict({**spec.to_dict(), "name": "talos_kneeless",
+                                     "leg_roles": {s: {"hip_yaw": r["hip_yaw"]} for s, r in spec.leg_roles.items()}})
+    assert _not_applicable(leg.lacks(speeds.NEEDED_ROLES)) and "knee" in leg.lacks(speeds.NEEDED_ROLES)
+
+
+def test_singular_families_where_the_roles_allow(other_robots):
+    """Talos has all three families, exactly singular; simple_humanoid the straight knee; bolt none."""
+    m = singular.singularity_measures(other_robots, n=2)
+    status = {(r, f): s for r, f, s in m[["robot", "family", "status"]].drop_duplicates().itertuples(index=False)}
+    for family in singular.FAMILIES:
+        assert status[("talos", family)] == "ok" and _not_applicable(status[("bolt", family)])
+    assert status[("simple_humanoid", "straight_knee")] == "ok"
+    assert _not_applicable(status[("simple_humanoid", "yaw_roll_aligned")])
+    at = m[(m["status"] == "ok") & (m["offset"] == 0)]
+    assert (at["family_distance"] < 1e-9).all() and at["within_limits"].all()
+    assert (at.loc[at["robot"] == "talos", "rank"] == 5).all()
+    assert (at.loc[at["robot"] == "simple_humanoid", "rank"] == 2).all()  # of its 3×5 position Jacobian
+    cost = singular.measure_cost(m, other_robots, repeats=1, number=1, stack=4)
+    assert (cost.dropna(subset=["flagged"])["flagged"] == "3/3").all()  # Talos's three, the only 6×6 leg
+
+
+def test_sweep_stretches_each_leg_past_its_reach(other_robots):
+    """Talos: its own straightening direction, LM bounded, Newton not; bolt: position targets,
+    the reference's 6-D solvers not applicable; simple_humanoid (right leg straight): not applicable."""
+    frames = {r: newton_vs_lm.sweep_frame(r, 9) for r in other_robots}
+    talos = frames["talos"]
+    assert talos["sweep"].iloc[0].startswith("the leg's direction")
+    summary = newton_vs_lm.summarize(pd.concat(frames.values(), ignore_index=True)).set_index(["robot", "method"])
+    assert summary.loc[("talos", "lm"), "bounded"] and summary.loc[("talos", "lm"), "reachable_reached"] > 0
+    sweep = newton_vs_lm.make_sweep("talos", 9)
+    assert 0 < sweep.full_reach < sweep.moved[-1]  # through full reach and beyond
+    lm = talos[(talos["method"] == "lm")].sort_values("step")
+    assert lm["position_error"].iloc[0] < 1e-9 and lm["position_error"].iloc[-1] > 1e-3
+    assert all(_not_applicable(summary.loc[("bolt", m), "status"]) for m in newton_vs_lm.REFERENCE_METHODS)
+    assert _not_applicable(frames["simple_humanoid"]["message"].iloc[0])
+
+
+def test_run_lecture_on_other_robots_writes_the_tables_and_a_section_per_robot(tmp_path, other_robots):
+    """Every output exists; the markdown names each robot and says what did not apply."""
+    frames = run_lecture(tmp_path, other_robots, quick=True)
+    assert {f"newton_vs_lm_{r}" for r in other_robots} <= set(frames)
+    assert (tmp_path / "newton_vs_lm_talos.png").is_file() and not (tmp_path / "newton_vs_lm_simple_humanoid.png").exists()
+    text = report_section(tmp_path)
+    for robot in other_robots:
+        assert f"#### {robot}" in text
+    assert "not applicable: " in text and "Not run" not in text and "textbook" not in text.lower().split("lecture's")[0]

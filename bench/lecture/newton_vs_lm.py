@@ -241,7 +241,8 @@ def sweep_frame(robot_name: str, n_targets: int, adapters: Sequence[str] = ()) -
         for method in adapter.ik_methods:
             rows += adapter_sweep(sweep, name, adapter, method)
     frame = pd.DataFrame(rows)
-    frame["reachable"] = frame["step"].map(_reachable(frame)).fillna(False).astype(bool)
+    reachable = _reachable(frame)
+    frame["reachable"] = [bool(reachable.get(step, False)) for step in frame["step"]]
     frame["sweep"] = describe(sweep)
     return frame
 
@@ -258,6 +259,8 @@ def _reachable(frame: pd.DataFrame) -> dict[int, bool]:
     """step -> whether some solver in the table (the closed form included) met the target to
     REACHED_TOL: reachable for sure; the others are out of reach or missed by every solver."""
     ran = frame[frame["step"] >= 0]
+    if ran.empty:  # no solver ran (e.g. a position-only leg and no library with IK)
+        return {}
     return ran["reached"].astype(bool).groupby(ran["step"]).any().to_dict()
 
 
