@@ -173,7 +173,7 @@ def test_foot_lift_speeds_run_on_any_leg_with_a_hip_pitch_and_a_knee(other_robot
 
 
 def test_a_leg_without_a_knee_role_is_not_applicable():
-    """The foot-lift table gets one row that says why, instead of an error."""
+    """Leg.lacks says "not applicable" and names the knee for a leg whose roles have none."""
     spec = resolve_robot("talos")
     leg = make_leg(spec.name)
     leg.spec = type(spec).from_dict({**spec.to_dict(), "name": "talos_kneeless",

@@ -179,11 +179,6 @@ def joint_columns(prefix: str = "dq_") -> list[str]:
     return [prefix + s for s in ROLES]
 
 
-def not_applicable(robots: Sequence[str], side: str, roles: Sequence[str]) -> dict[str, str]:
-    """robot -> why an experiment needing roles does not apply to its leg ("" where it does)."""
-    return {robot: make_leg(robot, side).lacks(roles) for robot in robots}
-
-
 # -- peers ----------------------------------------------------------------------------
 def open_adapters(names: Sequence[str], robot_name: str) -> list[tuple[str, object | None, str]]:
     """[(name, adapter or None, "" or why it cannot run)] for each name, never raising."""
