@@ -199,7 +199,7 @@ def test_singular_families_where_the_roles_allow(other_robots):
 
 def test_sweep_stretches_each_leg_past_its_reach(other_robots):
     """Talos: its own straightening direction, LM bounded, Newton not; bolt: position targets,
-    the reference's 6-D solvers not applicable; simple_humanoid (right leg straight): not applicable."""
+    the reference's 6-D solvers not applicable; simple_humanoid (right leg straight): its left leg."""
     frames = {r: newton_vs_lm.sweep_frame(r, 9) for r in other_robots}
     talos = frames["talos"]
     assert talos["sweep"].iloc[0].startswith("the leg's direction")
@@ -210,15 +210,18 @@ def test_sweep_stretches_each_leg_past_its_reach(other_robots):
     lm = talos[(talos["method"] == "lm")].sort_values("step")
     assert lm["position_error"].iloc[0] < 1e-9 and lm["position_error"].iloc[-1] > 1e-3
     assert all(_not_applicable(summary.loc[("bolt", m), "status"]) for m in newton_vs_lm.REFERENCE_METHODS)
-    assert _not_applicable(frames["simple_humanoid"]["message"].iloc[0])
+    straight_right = frames["simple_humanoid"]  # its right knee cannot bend within its limits
+    assert set(straight_right["side"].dropna()) == {"left"} and straight_right["sweep"].iloc[0].startswith("the leg's")
 
 
 def test_run_lecture_on_other_robots_writes_the_tables_and_a_section_per_robot(tmp_path, other_robots):
     """Every output exists; the markdown names each robot and says what did not apply."""
     frames = run_lecture(tmp_path, other_robots, quick=True)
     assert {f"newton_vs_lm_{r}" for r in other_robots} <= set(frames)
-    assert (tmp_path / "newton_vs_lm_talos.png").is_file() and not (tmp_path / "newton_vs_lm_simple_humanoid.png").exists()
+    assert (tmp_path / "newton_vs_lm_talos.png").is_file()
+    assert not (tmp_path / "newton_vs_lm_bolt.png").exists()  # position targets: no reference solver, no library
     text = report_section(tmp_path)
     for robot in other_robots:
         assert f"#### {robot}" in text
-    assert "not applicable: " in text and "Not run" not in text and "textbook" not in text.lower().split("lecture's")[0]
+    assert "not applicable: " in text and "Not run" not in text
+    assert "op3" not in text and "textbook_biped" not in text  # only the run's robots are named

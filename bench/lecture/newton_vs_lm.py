@@ -10,7 +10,7 @@ form (where the leg has its structure), and every IK library of the run
 (bench/adapters, same warm start and iteration budget); errors are recomputed
 by the reference forward kinematics.
 
-Setup (right leg, world = base link): start at the nominal posture
+Setup (right leg, else the left where the right is not bent; world = base link): start at the nominal posture
 (spec.nominal_posture, knees bent); the targets are the start foot pose moved
 along a straightening direction by 0 … D, height/orientation otherwise held:
   * a robot whose data holds the lecture's sweep (bench.lecture.slides, the
@@ -44,6 +44,7 @@ LECTURE_TARGETS = 81  # the lecture's figure: 0 … 0.4 m in 5 mm steps
 QUICK_TARGETS = 21
 PAST_REACH = 0.5  # a robot's own sweep goes this fraction of (reach − start distance) beyond full reach
 NEEDED_ROLES = ("hip_pitch", "knee")
+SWEEP_SIDES = ("right", "left")  # the lecture's leg first
 MAX_ITER = 10  # iterations per target (warm start from the previous target's answer)
 NEWTON_STEP = 0.9  # η, Newton's step scale in the lecture's figure
 TOL = 1e-10  # the reference's ‖err‖ tolerance and the peers' position/rotation tolerances
@@ -56,7 +57,7 @@ LIMIT_TOL = IKProtocolSettings().joint_limit_tol  # rad beyond a limit still cou
 
 @dataclass(frozen=True)
 class Sweep:
-    """The targets of one robot's sweep (right leg)."""
+    """The targets of one robot's sweep (one leg)."""
 
     leg: Leg
     moved: np.ndarray  # distance of each target from the start foot position along direction, m
@@ -139,10 +140,10 @@ def _row(sweep: Sweep, i: int, library: str, method: str, q: np.ndarray, iterati
     }
 
 
-def _not_run(robot: str, library: str, method: str, why: str) -> dict:
-    """A table row for a solver that does not run on this robot (step −1, the reason as message)."""
-    return {"robot": robot, "library": library, "method": method, "step": -1, "finite": False,
-            "ik_joint_limits": False, "message": why}
+def _not_run(leg: Leg, library: str, method: str, why: str) -> dict:
+    """A table row for a solver that does not run on this leg (step −1, the reason as message)."""
+    return {"robot": leg.name, "side": leg.side, "library": library, "method": method, "step": -1,
+            "finite": False, "ik_joint_limits": False, "message": why}
 
 
 def lecture_solve(leg: Leg, target: np.ndarray, method: str, q0: np.ndarray, max_iter: int = MAX_ITER,
@@ -184,7 +185,7 @@ def analytic_sweep(sweep: Sweep) -> list[dict]:
     try:
         geometry = closed_form_leg(leg.name, leg.side)
     except ClosedFormNotApplicable as exc:
-        return [_not_run(leg.name, "reference", "analytic", str(exc))]
+        return [_not_run(leg, "reference", "analytic", str(exc))]
     for i, target in enumerate(sweep.targets):
         q = sweep.q_start.copy()
         try:
@@ -219,24 +220,25 @@ def adapter_sweep(sweep: Sweep, name: str, adapter, method: str, max_iter: int =
 
 
 def sweep_frame(robot_name: str, n_targets: int, adapters: Sequence[str] = ()) -> pd.DataFrame:
-    """The newton_vs_lm_<robot> table: every method's angles and errors per target; rows of step
+    """The newton_vs_lm_<robot> table: every method's angles and errors per target, on the right
+    leg (the lecture's), or the left one where the sweep does not apply to the right; rows of step
     −1 for what does not run (the whole sweep on a leg it does not apply to, the reference's
     methods on a position-only leg, a library that cannot open). adapters: the run's libraries
     (those without IK are left out)."""
-    leg = make_leg(robot_name)
-    why = sweep_unavailable(leg)
-    if why:
-        return pd.DataFrame([_not_run(robot_name, "", "", why)])
-    sweep = make_sweep(robot_name, n_targets)
+    legs = [make_leg(robot_name, side) for side in SWEEP_SIDES]
+    leg = next((leg for leg in legs if not sweep_unavailable(leg)), None)
+    if leg is None:
+        return pd.DataFrame([_not_run(legs[0], "", "", sweep_unavailable(legs[0]))])
+    sweep = make_sweep(robot_name, n_targets, leg.side)
     rows = []
     for method in REFERENCE_METHODS:
         rows += reference_sweep(sweep, method) if leg.full_pose else [_not_run(
-            robot_name, "reference", method, f"not applicable: reference_impl.ik.solve_ik solves 6-D pose targets; "
+            leg, "reference", method, f"not applicable: reference_impl.ik.solve_ik solves 6-D pose targets; "
             f"this {leg.spec.leg_dof(leg.side)}-joint leg has position targets")]
     rows += analytic_sweep(sweep)
     for name, adapter, reason in open_ik_adapters(adapters, robot_name):
         if adapter is None:
-            rows.append(_not_run(robot_name, name, "", reason))
+            rows.append(_not_run(leg, name, "", reason))
             continue
         for method in adapter.ik_methods:
             rows += adapter_sweep(sweep, name, adapter, method)
