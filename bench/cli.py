@@ -170,7 +170,7 @@ def step_ik(ctx: RunContext) -> list[Path]:
 
     from .adapters import make_adapter
     from .ik_protocol import RUN_COLUMNS, IKProtocolSettings, group_id, run_ik_protocol, summarize_runs
-    from .results import summary_row, write_summary, write_table
+    from .results import adapter_library_version, summary_row, write_summary, write_table
     from .threads import THREADS, single_thread
     from .workloads import START_POLICIES, TARGET_FAMILIES, FamilyNotApplicable, WorkloadSpec, generate
 
@@ -193,10 +193,10 @@ def step_ik(ctx: RunContext) -> list[Path]:
                     workloads.append(generate(WorkloadSpec(family, robot, profile.ik_size(family), ctx.seed)))
                 except FamilyNotApplicable as exc:
                     print(f"[ik {robot}] {family}: {exc}", file=ctx.progress_stream)
-                    status_rows.append(summary_row(library="", library_version="", robot=robot, operation="ik",
-                                                   workload=family,
-                                                   metric="success_rate", value=float("nan"), unit="%",
-                                                   status=str(exc).split(": ", 1)[1]))
+                    status_rows += [summary_row(library=name, library_version=adapter_library_version(name),
+                                                robot=robot, operation="ik", workload=family, metric="success_rate",
+                                                value=float("nan"), unit="%", status=str(exc).split(": ", 1)[1])
+                                    for name in ctx.libraries]
             libraries = {name: (lambda name=name, robot=robot: make_adapter(name, robot)) for name in ctx.libraries}
             progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
             runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,

@@ -46,7 +46,6 @@ from robots import get_robot_spec
 from .robot_models import reference_robot
 
 SIDES = ("left", "right")
-HIP_YAW, HIP_ROLL, HIP_PITCH, KNEE, ANK_PITCH, ANK_ROLL = range(6)  # TODO(lecture merge): roles by name
 
 CONFIG_FAMILIES = ("random_configs",)
 TARGET_FAMILIES = (
@@ -65,8 +64,6 @@ ALIGNED_AXES = {
     "near_singular_yaw_roll": ("hip_yaw", "ank_roll"),
     "near_singular_roll_roll": ("hip_roll", "ank_roll"),
 }
-# The leg roles each near-singular family needs (a robot whose legs lack one: not applicable).
-FAMILY_ROLES = {"near_singular_knee": ("knee",), **ALIGNED_AXES, "near_singular_sigma_min": ()}
 # near_singular_sigma_min keeps the postures of smallest sigma_min among this many random ones per target.
 SIGMA_MIN_POOL = 20
 # Each near-singular family's name in reference_impl.singularity (leg_posture_distances' keys).
@@ -162,8 +159,9 @@ def role_positions(robot_name: str, side: str, roles) -> tuple[int, ...]:
 def family_unavailable(robot_name: str, family: str) -> str:
     """"" when a target family can be generated for robot, else "not applicable: <why>"."""
     spec = get_robot_spec(robot_name)
+    needs = singularity.FAMILY_ROLES[SINGULAR_FAMILIES[family]] if family in SINGULAR_FAMILIES else ()
     for side in SIDES:
-        missing = [role for role in FAMILY_ROLES.get(family, ()) if spec.role_joint(side, role) is None]
+        missing = [role for role in needs if spec.role_joint(side, role) is None]
         if missing:
             return f"not applicable: the {side} leg has no {' / '.join(missing)} joint (robots.discover leg roles)"
     if family == "near_singular_knee":

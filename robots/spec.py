@@ -10,8 +10,10 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Mapping
 
+from reference_impl.singularity import LEG_ROLES
+
 SIDES = ("left", "right")
-ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ank_pitch", "ank_roll")  # the lecture's leg joints
+ROLES = LEG_ROLES  # the lecture's leg joints: hip_yaw, hip_roll, hip_pitch, knee, ank_pitch, ank_roll
 FULL_POSE_DOF = 6  # a leg of at least this many joints gets 6-D pose targets; fewer: position only
 
 

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import dataclasses
 import xml.etree.ElementTree as ET
-from types import MappingProxyType
 
 import numpy as np
 import pytest
@@ -167,15 +166,14 @@ def _three_joint_leg_urdf() -> str:
 
 @pytest.fixture(scope="module")
 def three_joint_spec(tmp_path_factory):
+    """The 3-joint biped through discovery, as a user's file would go (feet l_sole/r_sole)."""
+    from robots import resolve_robot
+
     path = tmp_path_factory.mktemp("legs") / "three_joint_biped.urdf"
     path.write_text(_three_joint_leg_urdf())
-    legs = {side: tuple(f"{s}_{j}" for j in ("hip_pitch", "knee", "ank_pitch"))
-            for side, s in (("left", "l"), ("right", "r"))}
-    posture = {f"{s}_{j}": a for s in "lr" for j, a in (("hip_pitch", -0.4), ("knee", 0.8), ("ank_pitch", -0.4))}
-    return dataclasses.replace(
-        get_robot_spec("textbook_biped"), name="three_joint_biped", description="3-joint legs (test)", urdf=path,
-        xacro=None, base_link="pelvis", feet=MappingProxyType({"left": "l_sole", "right": "r_sole"}),
-        leg_joints=MappingProxyType(legs), nominal_posture=MappingProxyType(posture))
+    spec = resolve_robot(path)
+    assert dict(spec.feet) == {"left": "l_sole", "right": "r_sole"} and not spec.full_pose("left")
+    return spec
 
 
 POSITION_ONLY_CASES = [("pinocchio", "clik"), ("placo", "kinematics_solver"),

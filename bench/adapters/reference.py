@@ -69,7 +69,7 @@ class ReferenceAdapter(Adapter):
 
         self.robot = load_robot(spec.urdf)
         self.joint_names = list(self.robot.joint_names)
-        if closed_form_unavailable(spec.name):
+        if closed_form_unavailable(spec):
             self.ik_methods = ITERATIVE_METHODS
 
     # -- kinematics ---------------------------------------------------------------------
@@ -107,7 +107,7 @@ class ReferenceAdapter(Adapter):
         q0 = as_configuration(q0, len(self.joint_names))
         if method == "analytic":
             tol = min(settings.position_tol, settings.rotation_tol)
-            result = leg_ik(closed_form_leg(self.spec.name, side_of(self.spec, frame)), target, tol=tol)
+            result = leg_ik(closed_form_leg(self.spec, side_of(self.spec, frame)), target, tol=tol)
             settings_used = f"closed form (no iteration), its FK check at tol {tol:g}"
         else:
             result, settings_used = self._solve_iterative(target, frame, q0, settings, method)

@@ -41,7 +41,7 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
 
     def __init__(self, spec):
         super().__init__(spec)
-        self.ik_unsupported = closed_form_unavailable(spec.name)  # its only IK is the closed form
+        self.ik_unsupported = closed_form_unavailable(spec)  # its only IK is the closed form
         self.ik_methods = () if self.ik_unsupported else ("analytic",)
         self._link_index = {name: i for i, name in enumerate(self.robot.link_names)}
 
@@ -81,7 +81,7 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
         starts = as_starts(q0, len(targets), len(self.joint_names))
         side = side_of(self.spec, frame)
         tol = min(settings.position_tol, settings.rotation_tol)
-        out = leg_ik_batch(closed_form_leg(self.spec.name, side), targets, verify=True, tol=tol)
+        out = leg_ik_batch(closed_form_leg(self.spec, side), targets, verify=True, tol=tol)
         leg = [self.joint_names.index(j) for j in self.spec.leg_joints[side]]
         Q = np.array(starts)
         Q[:, leg] = out.q

@@ -73,9 +73,9 @@ def run_lecture(out_dir: Path, robots: Sequence[str], quick: bool = False, *,
 
 def run_step(ctx) -> list[Path]:
     """The benchmark CLI's `lecture` step on every robot of ctx.robots, with the libraries of
-    ctx.libraries that offer IK. Both profiles run the lecture's own setup (81 targets, the
-    full measure sweeps): a figure is only a reproduction at the slide's resolution.
-    Returns the files written."""
-    frames = run_lecture(ctx.out, tuple(ctx.robots), quick=False, adapters=tuple(ctx.libraries))
+    ctx.libraries that offer IK, at the profile's lecture sizes (the quick and full profiles
+    run the lecture's own setup, 81 targets and the full measure sweeps: a figure is only a
+    reproduction at the slide's resolution; smoke runs the short one). Returns the files written."""
+    frames = run_lecture(ctx.out, tuple(ctx.robots), quick=ctx.profile.lecture_quick, adapters=tuple(ctx.libraries))
     pngs = [ctx.out / f"{name}.png" for name in frames]
     return [ctx.out / f"{name}.csv" for name in frames] + [p for p in pngs if p.is_file()]
