@@ -390,10 +390,14 @@ def _context(args) -> RunContext:
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
     ctx = _context(args)
-    ctx.out.mkdir(parents=True, exist_ok=True)
+    try:
+        ctx.out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise SystemExit(f"--out {args.out}: cannot create the results folder ({exc.strerror or exc})") from None
     steps = STEPS if args.command == "run" else [s for s in STEPS if s.name == args.command]
-    print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, seed {ctx.seed}, out {ctx.out}",
-          file=ctx.progress_stream)
+    if args.command != "report":  # the report names the robots its CSVs hold
+        print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, seed {ctx.seed}, out {ctx.out}",
+              file=ctx.progress_stream)
     try:
         return run_steps(ctx, steps)
     except KeyboardInterrupt:

@@ -1,16 +1,23 @@
 """results/REPORT.md and its plots, generated from the CSVs (never hand-edited).
 
-Sections: machine and versions; conformance (vs the reference, and the
-pairwise position matrix); timing (single calls, batched per-config times,
-plot); IK (one table per robot / tolerance profile / workload, plot); the
-sections of EXTRA_SECTIONS (the lecture's); known library issues (derived
-from the data, plus bench/adapters/known_issues.toml).
-A missing CSV gives a line saying which step produces it.
+Order: the answer (per robot, one summary table: bench/report_summary.py);
+one section per robot (its summary, conformance, timing, IK tables and
+plots); the sections of EXTRA_SECTIONS (the lecture's, the fast paths');
+known library issues (derived from the data, and bench/adapters/known_issues.toml);
+how the IK numbers are made; machine and versions. Robots and libraries are
+whatever the CSVs hold. Every time is in µs: per call for single calls and IK
+solves, per configuration (call time / N) for batched calls.
+
+A section that cannot be built says so in the report and makes write_report
+raise ReportError (the report step fails); a section module that cannot be
+imported is an ImportError.
 """
 
 from __future__ import annotations
 
+import importlib
 import math
+import re
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -19,168 +26,175 @@ import pandas as pd
 
 from . import plots
 from .adapters import known_issues
-from .results import atomic_write_bytes, atomic_write_text, read_metadata, read_table
+from .report_data import (MISSING, NEAR_SINGULAR, UNREACHABLE, Results, conformance_baseline, fmt_pct, fmt_sci,
+                          fmt_us, is_near_singular, load_results, markdown, position_only, short_status)
+from .report_summary import summary_markdown
+from .results import STATUS_OK, atomic_write_bytes, atomic_write_text
 
-MISSING = "—"
-# Sections other modules contribute: "module:function(out_dir) -> markdown", imported lazily
-# (a module not written yet is left out). One line per section.
+# Sections other modules contribute: "module:function(out_dir) -> markdown". One line per section.
 EXTRA_SECTIONS = (
     "bench.lecture:report_section",
     "bench.fast_targets:report_section",
 )
 
 
-# -- formatting ----------------------------------------------------------------------------
+class ReportError(RuntimeError):
+    """Some report sections could not be built (REPORT.md says which and why)."""
 
 
 def fmt_time(seconds: float) -> str:
-    """Seconds with a readable unit and 3 significant digits."""
+    """Seconds with a readable unit and 3 significant digits (captions and issue lines)."""
     if seconds is None or not np.isfinite(seconds):
         return MISSING
-    for unit, scale in (("s", 1.0), ("ms", 1e-3), ("µs", 1e-6), ("ns", 1e-9)):
-        if abs(seconds) >= scale or unit == "ns":
-            return f"{seconds / scale:.3g} {unit}"
-    return MISSING  # pragma: no cover
+    return plots.seconds_label(seconds) or MISSING
 
 
-def fmt_sci(value: float) -> str:
-    return MISSING if value is None or not np.isfinite(value) else f"{value:.1e}"
+# -- header and the answer -----------------------------------------------------------------
 
 
-def fmt_pct(value: float) -> str:
-    return MISSING if value is None or not np.isfinite(value) else f"{value:.1f}"
-
-
-def markdown(frame: pd.DataFrame, index: bool = True) -> str:
-    """pandas → GitHub markdown (tabulate), empty cells as MISSING."""
-    return frame.fillna(MISSING).to_markdown(index=index)
-
-
-# -- loading -------------------------------------------------------------------------------
-
-
-CONFORMANCE_TEXT = ("library_a", "library_b", "robot", "quantity", "statistic", "unit", "note", "version_a",
-                    "version_b")
-
-
-def load(out: Path, name: str, text_columns=None) -> tuple[pd.DataFrame | None, dict]:
-    """A results CSV and its metadata, or (None, {}) when the step has not run."""
-    path = Path(out) / name
-    if not path.is_file():
-        return None, {}
-    return read_table(path, text_columns), read_metadata(path)
-
-
-# -- sections ------------------------------------------------------------------------------
-
-
-def header(metas: dict[str, dict]) -> str:
-    """Title, generation time, and the machine/versions each results file came from."""
-    lines = ["# Humanoid-leg kinematics benchmark: results", "",
+def header(results: Results) -> str:
+    """Title, generation time, the run in one line, the robots and libraries of the folder."""
+    lines = ["# Humanoid kinematics benchmark: results", "",
              f"Generated {datetime.now(timezone.utc):%Y-%m-%d %H:%M UTC} by `python -m bench report` from the "
              "CSVs in this folder (do not edit by hand; rerun `python -m bench run`).", ""]
-    if not metas:
+    if not results.metas:
         return "\n".join(lines + ["No results yet: run `python -m bench run`.", ""])
-    keys = ("utc_date", "profile", "seed", "git_commit", "cpu", "cpu_count", "platform", "python", "torch_threads")
-    table = pd.DataFrame({name: {k: meta.get(k, MISSING) for k in keys} for name, meta in metas.items()})
-    lines += ["## Machine and versions", "", markdown(table.rename_axis("file")), ""]
-    versions: dict[str, str] = {}
-    for meta in metas.values():
-        versions.update(meta.get("versions", {}))
-    if versions:
-        lines += [markdown(pd.DataFrame({"version": versions}).rename_axis("distribution")), ""]
+    meta = next(iter(results.metas.values()))
+    lines += [f"Run: profile {meta.get('profile', MISSING)}, {meta.get('utc_date', MISSING)}, "
+              f"{meta.get('cpu', MISSING)} ({meta.get('cpu_count', MISSING)} cores), commit "
+              f"{str(meta.get('git_commit', MISSING))[:12]} (details: *Machine and versions* at the end).", "",
+              f"Robots: {', '.join(results.robots()) or MISSING}. Libraries: {', '.join(results.libraries()) or MISSING}.",
+              ""]
     return "\n".join(lines)
 
 
-def conformance_section(table: pd.DataFrame | None) -> str:
-    lines = ["## Conformance", ""]
+def answer_section(results: Results) -> str:
+    """## Summary: every robot's table, before any detail."""
+    lines = ["## Summary", "",
+             "Per robot, one row per library: correctness against the reference, speed per call and per "
+             "configuration, IK success and time. Cells without a number say why (not run, not supported, "
+             "not installed, the library's error).", ""]
+    for robot in results.robots():
+        lines += [summary_markdown(results, robot)]
+    return "\n".join(lines)
+
+
+# -- conformance ---------------------------------------------------------------------------
+
+
+def conformance_section(results: Results, robot: str) -> str:
+    lines = [f"### {robot}: conformance", ""]
+    table = results.conformance
     if table is None:
-        return "\n".join(lines + ["Not run yet (`python -m bench conformance`).", ""])
-    lines += ["Largest deviation over the configurations and both sole frames (position: m; rotation: angle "
-              "of R_aᵀR_b, rad; jacobian: largest entry of J_a − J_b; total_mass: kg; com: m). "
-              "A cell without a number says why.", ""]
-    worst = table[table["statistic"] == "max"].copy()
-    worst["cell"] = [fmt_sci(v) if np.isfinite(v) else (n or MISSING) for v, n in zip(worst["value"], worst["note"])]
-    for robot, part in worst.groupby("robot", sort=False):
-        versus = part[(part["library_a"] == "reference") | (part["library_b"] == "reference")].copy()
-        versus["library"] = np.where(versus["library_a"] == "reference", versus["library_b"], versus["library_a"])
-        lines += [f"### {robot}: each library vs the reference", "",
-                  markdown(versus.pivot_table(index="library", columns="quantity", values="cell", aggfunc="first",
+        return "\n".join(lines + ["Not run yet (`python -m bench conformance` writes conformance.csv).", ""])
+    part = table[(table["robot"] == robot) & (table["statistic"] == "max")].copy()
+    names = results.conformance_libraries(robot)
+    if len(names) == 1:
+        return "\n".join(lines + [f"Conformance compares libraries with each other: it needs two or more, and "
+                                  f"this run had only {names[0]}.", ""])
+    if part.empty:
+        return "\n".join(lines + [f"Not run for {robot}.", ""])
+    part["cell"] = [fmt_sci(v) if np.isfinite(v) else (n or MISSING) for v, n in zip(part["value"], part["note"])]
+    n_configs = int(part["n_configs"].max()) if "n_configs" in part else MISSING
+    baseline = conformance_baseline(results, robot)
+    lines += [f"Largest deviation over {n_configs} random configurations and both sole frames (position: m; "
+              "rotation: angle of R_aᵀR_b, rad; jacobian: largest entry of J_a − J_b; total_mass: kg; com: m). "
+              "A cell without a number says why.", "",
+              f"Each library vs `{baseline}`:", ""]
+    versus = part[(part["library_a"] == baseline) | (part["library_b"] == baseline)].copy()
+    versus["library"] = np.where(versus["library_a"] == baseline, versus["library_b"], versus["library_a"])
+    lines += [markdown(versus.pivot_table(index="library", columns="quantity", values="cell", aggfunc="first",
+                                          sort=False)), ""]
+    position = part[part["quantity"] == "position"]
+    matrix = pd.DataFrame(MISSING, index=names, columns=names)
+    for a, b, value in zip(position["library_a"], position["library_b"], position["cell"]):
+        matrix.loc[a, b] = matrix.loc[b, a] = value
+    lines += ["Every pair, largest position deviation [m]:", "", markdown(matrix), ""]
+    return "\n".join(lines)
+
+
+# -- timing --------------------------------------------------------------------------------
+
+
+def _robot_rows(table: pd.DataFrame | None, robot: str, step: str, csv: str) -> tuple[pd.DataFrame | None, str]:
+    """The robot's rows of a summary table, or None and the line saying why there are none."""
+    part = None if table is None else table[table["robot"] == robot]
+    if part is None or part.empty:
+        why = f"`python -m bench {step}` writes {csv}" if table is None else f"the {step} step ran without {robot}"
+        return None, f"Not run ({why}).\n"
+    return part, ""
+
+
+def timing_section(results: Results, robot: str, colors: dict) -> str:
+    timing = results.timing
+    part, why = _robot_rows(timing, robot, "timing", "timing.csv")
+    lines = [f"### {robot}: timing", ""]
+    if part is None:
+        return "\n".join(lines + [why])
+    lines += ["pytest-benchmark, GC disabled, calibrated rounds (many iterations per round for fast calls). "
+              "**Units: µs per call** for single calls and IK solves; **µs per configuration** (call time / N) "
+              "for batched calls. Cells: median (IQR). `loop` = the library has no batch API and the adapter "
+              "loops in Python. Every call goes through the suite's adapter (joint order by name, 4×4 poses, "
+              "6×n Jacobians), so single calls include that conversion.", ""]
+    cells = _timing_cells(part)
+    single = cells[cells["operation"].isin(["fk", "jacobian"])]
+    if not single.empty:
+        lines += ["Single call [µs per call] (FK: both soles; Jacobian: left sole):", "",
+                  markdown(single.pivot_table(index="library", columns="operation", values="cell", aggfunc="first",
                                               sort=False)), ""]
-        position = part[part["quantity"] == "position"]
-        names = list(dict.fromkeys(list(position["library_a"]) + list(position["library_b"])))
-        matrix = pd.DataFrame(MISSING, index=names, columns=names)
-        for a, b, cell in zip(position["library_a"], position["library_b"], position["cell"]):
-            matrix.loc[a, b] = matrix.loc[b, a] = cell
-        lines += [f"### {robot}: pairwise largest position deviation [m]", "", markdown(matrix), ""]
+    ik = cells[cells["operation"] == "ik"]
+    if not ik.empty:
+        lines += ["One IK solve [µs per call] (reachable left-foot target, nominal start, default tolerances; "
+                  "the library's own flag in the note):", "",
+                  markdown(ik.pivot_table(index=["library", "method"], columns="operation", values="cell",
+                                          aggfunc="first", sort=False).join(_ik_notes(part)).reset_index(),
+                           index=False), ""]
+    batch = cells[cells["operation"].isin(["fk_batch", "jacobian_batch"])].copy()
+    if not batch.empty:
+        batch["case"] = [f"{op.removesuffix('_batch')} N={n}" for op, n in zip(batch["operation"], batch["setting"])]
+        lines += ["Batched [µs per configuration]:", "",
+                  markdown(batch.pivot_table(index="library", columns="case", values="cell", aggfunc="first",
+                                             sort=False)), ""]
+    lines += _figure(results.out, f"timing_batch_{robot}.png", plots.timing_vs_batch(timing, robot, colors),
+                     f"{robot}: time per configuration vs batch size",
+                     "Time per configuration against batch size N (both axes logarithmic; lower is better; "
+                     "dashed: the adapter loops in Python).")
     return "\n".join(lines)
 
 
-def timing_section(timing: pd.DataFrame | None, out: Path) -> str:
-    lines = ["## Timing", ""]
-    if timing is None:
-        return "\n".join(lines + ["Not run yet (`python -m bench timing`).", ""])
-    lines += ["pytest-benchmark, GC disabled, calibrated pedantic rounds (many iterations per round for fast "
-              "calls). Cells: median per call (IQR); batched rows are per configuration. "
-              "`loop` = the library has no batch API and the adapter loops in Python. Every call goes "
-              "through the suite's adapter (joint order by name, 4×4 poses, 6×n Jacobians), so single "
-              "calls include that conversion; the bare library calls, side by side, are in "
-              "*Fast-path targets* below.", ""]
-    for robot, part in timing.groupby("robot", sort=False):
-        lines += [f"### {robot}", ""]
-        cells = _timing_cells(part)
-        single = cells[cells["operation"].isin(["fk", "jacobian"])]
-        if not single.empty:
-            lines += ["Single call (FK: both soles; Jacobian: left sole):", "",
-                      markdown(single.pivot_table(index="operation", columns="library", values="cell",
-                                                  aggfunc="first")), ""]
-        ik = cells[cells["operation"] == "ik"]
-        if not ik.empty:
-            lines += ["One IK solve (reachable left-foot target, nominal start, default tolerances; the library's "
-                      "own flag in the note):", "",
-                      markdown(ik.pivot_table(index=["library", "method"], columns="operation", values="cell",
-                                              aggfunc="first").join(_ik_notes(part)).reset_index(), index=False),
-                      ""]
-        batch = cells[cells["operation"].isin(["fk_batch", "jacobian_batch"])].copy()
-        if not batch.empty:
-            batch["N"] = batch["setting"].astype(int)
-            lines += ["Batched, per configuration:", "",
-                      markdown(batch.pivot_table(index=["operation", "N"], columns="library", values="cell",
-                                                 aggfunc="first").reset_index(), index=False), ""]
-        lines += _figure(out, f"timing_batch_{robot}.png", plots.timing_vs_batch(timing, robot),
-                         f"per-configuration time vs batch size, {robot}")
-    return "\n".join(lines)
-
-
-def _figure(out: Path, name: str, png: bytes | None, caption: str) -> list[str]:
+def _figure(out: Path, name: str, png: bytes | None, alt: str, caption: str) -> list[str]:
     """Write a plot next to the report and return its markdown lines ([] without a plot)."""
     if not png:
         return []
-    atomic_write_bytes(out / name, png)
-    return [f"![{caption}]({name})", ""]
+    atomic_write_bytes(Path(out) / name, png)
+    return [f"![{alt}]({name})", "", f"*{caption}*", ""]
 
 
 def _timing_cells(part: pd.DataFrame) -> pd.DataFrame:
-    """One cell per case: per-config median (IQR), or the reason it did not run."""
+    """One cell per case: median (IQR) in µs (per configuration for batches), or why it did not run."""
     keys = ["library", "operation", "method", "setting"]
-    wide = part.pivot_table(index=keys, columns="metric", values="value", aggfunc="first", dropna=False)
-    status = part.groupby(keys)["status"].first()
-    note = part.groupby(keys)["note"].first()
+    wide = part.pivot_table(index=keys, columns="metric", values="value", aggfunc="first", dropna=False, sort=False)
+    status = part.groupby(keys, sort=False)["status"].first()
+    note = part.groupby(keys, sort=False)["note"].first()
     rows = []
     for key in status.index:
-        if status[key] != "ok":
-            cell = status[key]
+        if status[key] != STATUS_OK:
+            text = short_status(status[key])
         else:
-            med = wide.loc[key, "time_per_config_median"]
-            iqr = wide.loc[key].get("time_per_config_iqr", math.nan)
-            cell = f"{fmt_time(med)} ({fmt_time(iqr)})" + (" loop" if note[key] == "python loop" else "")
-        rows.append(dict(zip(keys, key), cell=cell))
+            prefix = "time_per_config" if key[1].endswith("_batch") else "time"
+            row = wide.loc[key]
+            text = (f"{fmt_us(row.get(prefix + '_median', math.nan))} ({fmt_us(row.get(prefix + '_iqr', math.nan))})"
+                    + (" loop" if note[key] == "python loop" else ""))
+        rows.append(dict(zip(keys, key), cell=text))
     return pd.DataFrame(rows, columns=keys + ["cell"])
 
 
 def _ik_notes(part: pd.DataFrame) -> pd.Series:
     ik = part[(part["operation"] == "ik") & (part["metric"] == "time_per_config_median")]
-    return ik.set_index(["library", "method"])["note"].rename("note")
+    return ik.drop_duplicates(["library", "method"]).set_index(["library", "method"])["note"].rename("note")
+
+
+# -- IK ------------------------------------------------------------------------------------
 
 
 IK_COLUMNS = {  # metric -> (column title, formatter)
@@ -188,172 +202,298 @@ IK_COLUMNS = {  # metric -> (column title, formatter)
     "success_rate": ("success %", fmt_pct),
     "flag_agreement": ("flag right %", fmt_pct),
     "flag_false_success": ("false success %", fmt_pct),
-    "time_median": ("median", fmt_time),
-    "time_p95": ("p95", fmt_time),
+    "time_median": ("median [µs]", fmt_us),
+    "time_p95": ("p95 [µs]", fmt_us),
     "time_sgm_normalized": ("SGM ×best", lambda v: MISSING if not np.isfinite(v) else f"{v:.2f}"),
     "limit_violation_rate": ("limits violated %", fmt_pct),
     "position_error_p95": ("pos err p95 [m]", fmt_sci),
     "rotation_error_p95": ("rot err p95 [rad]", fmt_sci),
 }
-FAILURE_COLUMNS = ("failure_exception", "failure_non_finite", "failure_time_limit", "failure_skipped",
-                   "failure_bad_output")
+FAILURE_PREFIX = "failure_"
+NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?", re.IGNORECASE)
 
 
-def ik_section(summary: pd.DataFrame | None, meta: dict, out: Path) -> str:
-    lines = ["## Inverse kinematics", ""]
-    if summary is None:
-        return "\n".join(lines + ["Not run yet (`python -m bench ik`).", ""])
-    settings = meta.get("ik_settings", {})
-    sizes = meta.get("workload_sizes", {})
-    lines += [
-        "Success = finite angles inside the joint limits whose reference-FK pose meets the profile's position "
-        "and rotation tolerances within the time limit; the library's own flag is not used (its agreement is "
-        "'flag right %'; 'false success %' = the library claimed success and the check disagreed). Times are "
-        "per solve (all solves that returned). 'targets per call' > 1: the library's native batch solver got all "
-        "targets of one foot in one call, as its users call it, and each target is charged the call's time over "
-        "the batch size (per-target time as cuRobo and PyRoki report it; single-call latency is in the timing "
-        "tables); SGM ×best = shifted geometric mean of the time "
-        f"(shift {settings.get('sgm_shift_s', 1e-5):g} s, failures charged the time limit) over the best in "
-        f"the same table. Time limit {settings.get('time_limit', MISSING)} s per solve, max_iter "
-        f"{settings.get('max_iter', MISSING)}; targets per workload: {_sizes_text(sizes)}.", ""]
-    not_run = summary[summary["status"] != "ok"]
-    not_run = not_run[not_run["workload"] == ""]
+def message_pattern(message: str) -> str:
+    """A library message with its numbers replaced by '#' (messages that differ only in numbers group)."""
+    return NUMBER.sub("#", str(message)).strip()
+
+
+def failure_messages(runs: pd.DataFrame | None) -> pd.DataFrame:
+    """Failed solves counted per (robot, profile, workload, start, library, method, message pattern),
+    with one message of the pattern as it was written; most frequent first."""
+    columns = ["robot", "profile", "workload", "start_policy", "library", "method", "pattern", "example", "count"]
+    if runs is None or runs.empty:
+        return pd.DataFrame(columns=columns)
+    failed = runs[~runs["success"].astype(bool)].copy()
+    failed["pattern"] = failed["message"].fillna("").map(message_pattern)
+    keys = columns[:7]
+    counted = failed.groupby(keys, sort=False).agg(example=("message", "first"), count=("message", "size"))
+    return counted.reset_index().sort_values("count", ascending=False, kind="stable")
+
+
+def _top_messages(messages: pd.DataFrame, limit: int = 2) -> str:
+    """The most frequent library messages of some failed solves, with their counts."""
+    if messages.empty:
+        return ""
+    grouped = messages.groupby("pattern", sort=False).agg(example=("example", "first"), count=("count", "sum"))
+    grouped = grouped.sort_values("count", ascending=False, kind="stable")
+    shown = [f"'{short_status(r.example or '(no message)', 60)}' ×{r.count}" for r in grouped.head(limit).itertuples()]
+    rest = int(grouped["count"].iloc[limit:].sum())
+    return "; ".join(shown) + (f"; {rest} with {len(grouped) - limit} other messages" if rest else "")
+
+
+def ik_section(results: Results, robot: str, colors: dict, messages: pd.DataFrame) -> str:
+    summary = results.summary
+    mine, why = _robot_rows(summary, robot, "ik", "ik_summary.csv")
+    lines = [f"### {robot}: inverse kinematics", ""]
+    if mine is None:
+        return "\n".join(lines + [why])
+    lines += ["Definitions and settings: *How the IK numbers are made* below. Times: µs per solve. 'failures': "
+              "the suite's verdict per kind (% of solves); 'library says': the library's own messages on the "
+              "failed solves.", ""]
+    not_run = mine[(mine["status"] != STATUS_OK) & (mine["workload"] == "")]
     if not not_run.empty:
-        lines += ["Not run: " + "; ".join(f"{r.library} ({r.robot}): {r.status}"
-                                          for r in not_run.drop_duplicates(["library", "robot"]).itertuples()), ""]
-    ran = summary[summary["workload"] != ""]
-    for (robot, profile), part in ran.groupby(["robot", "setting"], sort=False):
+        lines += ["Not run: " + "; ".join(f"{r.library}: {short_status(r.status, 200)}"
+                                          for r in not_run.drop_duplicates("library").itertuples()), ""]
+    ran = mine[mine["workload"] != ""]
+    rotation = "position only" if position_only(results, robot) else None
+    for profile, part in ran.groupby("setting", sort=False):
         for workload, group in part.groupby("workload", sort=False):
-            lines += [f"### {robot}, {profile} tolerances, {workload} targets", "",
-                      markdown(_ik_table(group).reset_index(), index=False), ""]
-        lines += _figure(out, f"ik_success_vs_time_{robot}_{profile}.png",
-                         plots.ik_success_vs_time(summary, robot, profile),
-                         f"IK success vs median time, {robot}, {profile}")
+            where = messages[(messages["robot"] == robot) & (messages["profile"] == profile)
+                             & (messages["workload"] == workload)]
+            lines += [f"#### {robot}, {profile} tolerances, {workload} targets", "",
+                      markdown(_ik_table(group, where, rotation).reset_index(), index=False), ""]
+        lines += _figure(results.out, f"ik_success_vs_time_{robot}_{profile}.png",
+                         plots.ik_success_vs_time(summary, robot, profile, colors),
+                         f"{robot}: IK success vs time, {profile} tolerances",
+                         "IK success against median time per solve, one panel per workload family, each library's "
+                         "best method there (filled: nominal start; hollow: random start). **Up-left is better**: "
+                         "more targets solved in less time.")
+        lines += _figure(results.out, f"ik_methods_{robot}_{profile}.png",
+                         plots.ik_methods(summary, robot, profile, colors),
+                         f"{robot}: every IK method, {profile} tolerances",
+                         "Every method, one panel per library (colour: method; marker: workload family; filled: "
+                         "nominal start; hollow: random start); shared axes. Up-left is better.")
     return "\n".join(lines)
 
 
-def _sizes_text(sizes: dict) -> str:
-    """{robot: {workload: n}} (or an older flat {workload: n}) as one line."""
-    if not sizes:
-        return MISSING
-    if not all(isinstance(v, dict) for v in sizes.values()):
-        sizes = {"": sizes}
-    return "; ".join(f"{robot + ': ' if robot else ''}" + ", ".join(f"{k} {v}" for k, v in part.items())
-                     for robot, part in sizes.items()) + " (near_singular: per family)"
-
-
-def _ik_table(group: pd.DataFrame) -> pd.DataFrame:
+def _ik_table(group: pd.DataFrame, messages: pd.DataFrame, rotation: str | None) -> pd.DataFrame:
     wide = group.pivot_table(index=["library", "method", "start_policy"], columns="metric", values="value",
                              aggfunc="first", sort=False)
     table = pd.DataFrame(index=wide.index)
     for metric, (title, fmt) in IK_COLUMNS.items():
         table[title] = [fmt(v) for v in wide.get(metric, pd.Series(math.nan, index=wide.index))]
-    table["other failures"] = [
-        ", ".join(f"{m.removeprefix('failure_')} {row[m]:.1f} %" for m in FAILURE_COLUMNS
-                  if m in row and np.isfinite(row[m]) and row[m] > 0) or ""
-        for _, row in wide.iterrows()
-    ]
+    if rotation:
+        table[IK_COLUMNS["rotation_error_p95"][0]] = rotation
+    kinds = [m for m in wide.columns if m.startswith(FAILURE_PREFIX)]
+    table["failures"] = [", ".join(f"{m.removeprefix(FAILURE_PREFIX)} {row[m]:.1f} %" for m in kinds
+                                   if np.isfinite(row[m]) and row[m] > 0) for _, row in wide.iterrows()]
+    table["library says"] = [
+        _top_messages(messages[(messages["library"] == lib) & (messages["method"] == method)
+                               & (messages["start_policy"] == start)], limit=1)
+        for lib, method, start in wide.index]
     return table
 
 
-def derived_issues(conformance, timing, summary, position_tol: float = 1e-9) -> list[tuple[str, str]]:
-    """Issues read off the data: wrong flags, limit violations, exceptions, deviations."""
+def ik_method_section(results: Results) -> str:
+    """How the IK numbers are made: the protocol in one paragraph, with this run's settings."""
+    meta = results.meta("ik_summary.csv")
+    settings, sizes = meta.get("ik_settings", {}), meta.get("workload_sizes", {})
+    return "\n".join([
+        "## How the IK numbers are made", "",
+        "Success = finite angles inside the joint limits whose reference-FK pose meets the profile's position "
+        "and rotation tolerances (position only where a leg has fewer than 6 joints) within the time limit; the "
+        "library's own flag is not used (its agreement is 'flag right %'; 'false success %' = the library claimed "
+        "success and the check disagreed). Times are per solve (all solves that returned). 'targets per call' "
+        "> 1: the library's native batch solver got all targets of one foot in one call, as its users call it, "
+        "and each target is charged the call's time over the batch size (single-call latency is in the timing "
+        "tables). SGM ×best = shifted geometric mean of the time "
+        f"(shift {settings.get('sgm_shift_s', 1e-5):g} s, failures charged the time limit) over the best in "
+        f"the same table. Time limit {settings.get('time_limit', MISSING)} s per solve, max_iter "
+        f"{settings.get('max_iter', MISSING)}; targets per workload: {_sizes_text(sizes)}. Unreachable targets "
+        "are there to see how a library fails: nothing may succeed on them.", ""])
+
+
+def _sizes_text(sizes: dict) -> str:
+    """{robot: {workload: n}} (or a flat {workload: n}) as one line."""
+    if not sizes:
+        return MISSING
+    if not all(isinstance(v, dict) for v in sizes.values()):
+        sizes = {"": sizes}
+    return "; ".join(f"{robot + ': ' if robot else ''}" + ", ".join(f"{k} {v}" for k, v in part.items())
+                     for robot, part in sizes.items()) + f" ({NEAR_SINGULAR}: per family)"
+
+
+# -- known issues --------------------------------------------------------------------------
+
+
+ISSUE_CHECKS = (  # ik_summary metric -> what it says about the library
+    ("flag_false_success", "claims success where the independent check fails in {:.1f} % of solves"),
+    ("limit_violation_rate", "returns angles outside the joint limits in {:.1f} % of solves"),
+    ("failure_exception", "raises in {:.1f} % of solves"),
+    ("failure_non_finite", "returns non-finite angles in {:.1f} % of solves"),
+    ("failure_time_limit", "exceeds the time limit in {:.1f} % of solves"),
+)
+
+
+def derived_issues(results: Results, messages: pd.DataFrame, position_tol: float = 1e-9) -> list[tuple[str, str]]:
+    """Issues read off the data: wrong flags, limit violations, exceptions, FK deviations, failed timings,
+    and per library/method the failure kinds and the library's own messages on reachable and near-singular
+    targets (a weak solver reads differently from a misconfigured one)."""
     issues = []
+    summary, conformance, timing = results.summary, results.conformance, results.timing
     if summary is not None:
-        ran = summary[(summary["status"] == "ok") & (summary["workload"] != "")]
-        checks = (
-            ("flag_false_success", "claims success where the independent check fails in {:.1f} % of solves"),
-            ("limit_violation_rate", "returns angles outside the joint limits in {:.1f} % of solves"),
-            ("failure_exception", "raises in {:.1f} % of solves"),
-            ("failure_non_finite", "returns non-finite angles in {:.1f} % of solves"),
-            ("failure_time_limit", "exceeds the time limit in {:.1f} % of solves"),
-        )
-        for metric, text in checks:
+        ran = summary[(summary["status"] == STATUS_OK) & (summary["workload"] != "")]
+        for metric, text in ISSUE_CHECKS:
             rows = ran[(ran["metric"] == metric) & (ran["value"] > 0)]
             if metric == "limit_violation_rate":  # every unreachable solve fails: its angles say nothing
-                rows = rows[rows["workload"] != "unreachable"]
+                rows = rows[rows["workload"] != UNREACHABLE]
             for (library, method, robot), group in rows.groupby(["library", "method", "robot"], sort=False):
                 worst = group.loc[group["value"].idxmax()]
+                mine = ran[(ran["library"] == library) & (ran["method"] == method) & (ran["robot"] == robot)]
                 where = f"{worst['workload']} targets, {worst['start_policy']} start, {worst['setting']} tolerances"
                 extra = ""
                 if metric == "limit_violation_rate":
-                    most = ran[(ran["metric"] == "limit_violation_max") & (ran["library"] == library)
-                               & (ran["method"] == method) & (ran["robot"] == robot)]["value"].max()
+                    most = mine[mine["metric"] == "limit_violation_max"]["value"].max()
                     extra = f", by up to {most:.3g} rad"
-                n_groups = ran[(ran["metric"] == metric) & (ran["library"] == library) & (ran["method"] == method)
-                               & (ran["robot"] == robot)].shape[0]
-                issues.append((f"{library}/{method}", f"{robot}: {text.format(worst['value'])} at worst "
-                                                      f"({where}); affects {len(group)} of {n_groups} "
-                                                      f"workload/start/profile groups{extra}."))
+                n_groups = int((mine["metric"] == metric).sum())
+                issues.append((f"{library}/{method}", f"{robot}: {text.format(worst['value'])} at worst ({where}); "
+                                                      f"affects {len(group)} of {n_groups} workload/start/profile "
+                                                      f"groups{extra}."))
+        issues += _failure_issues(results, messages)
     if conformance is not None:
-        pos = conformance[(conformance["quantity"] == "position") & (conformance["statistic"] == "max")
-                          & (conformance["library_a"] == "reference")]
-        for row in pos.itertuples():
-            if np.isfinite(row.value) and row.value > position_tol:
-                issues.append((row.library_b, f"{row.robot}: FK differs from the reference by up to "
-                                              f"{row.value:.2g} m."))
+        for robot in dict.fromkeys(conformance["robot"]):
+            baseline = conformance_baseline(results, robot)
+            pos = conformance[(conformance["robot"] == robot) & (conformance["quantity"] == "position")
+                              & (conformance["statistic"] == "max")
+                              & ((conformance["library_a"] == baseline) | (conformance["library_b"] == baseline))]
+            for row in pos.itertuples():
+                other = row.library_b if row.library_a == baseline else row.library_a
+                if np.isfinite(row.value) and row.value > position_tol:
+                    issues.append((other, f"{robot}: FK differs from {baseline} by up to {row.value:.2g} m."))
+                elif str(row.note).startswith("failed"):
+                    issues.append((other, f"{robot}: conformance {short_status(row.note, 200)}"))
     if timing is not None:
         broken = timing[timing["status"].str.startswith("error")]
-        for row in broken.drop_duplicates(["library", "operation"]).itertuples():
-            issues.append((row.library, f"timing of {row.operation} failed: {row.status}"))
+        for row in broken.drop_duplicates(["library", "robot", "operation"]).itertuples():
+            issues.append((row.library, f"{row.robot}: timing of {row.operation} failed: {short_status(row.status, 200)}"))
     return issues
 
 
-def issues_section(issues: list[tuple[str, str]]) -> str:
-    lines = ["## Known library issues", "", "From this run's data (limit violations counted on reachable and "
-             "near-singular targets only):", ""]
-    lines += [f"- **{who}**: {what}" for who, what in issues] or ["- none found"]
+def _failure_issues(results: Results, messages: pd.DataFrame) -> list[tuple[str, str]]:
+    """Per robot/library/method: the share of failed solves on reachable + near-singular targets, by the
+    suite's failure kind, with the library's most frequent messages."""
+    runs = results.runs
+    if runs is None or runs.empty:
+        return []
+    judged = runs[(runs["workload"] == "reachable") | is_near_singular(runs["workload"])]
+    issues = []
+    for (robot, library, method), group in judged.groupby(["robot", "library", "method"], sort=False):
+        failed = group[~group["success"].astype(bool)]
+        if failed.empty:
+            continue
+        kinds = failed["failure_kind"].fillna("").replace("", "unknown").value_counts()
+        said = messages[(messages["robot"] == robot) & (messages["library"] == library)
+                        & (messages["method"] == method) & (messages["workload"] != UNREACHABLE)]
+        text = (f"{robot}: {len(failed)} of {len(group)} reachable/near-singular solves fail "
+                f"({100 * len(failed) / len(group):.1f} %): " + ", ".join(f"{k} {n}" for k, n in kinds.items()))
+        top = _top_messages(said)
+        issues.append((f"{library}/{method}", text + (f"; the library says {top}." if top else ".")))
+    return issues
+
+
+def issues_section(results: Results, messages: pd.DataFrame) -> str:
+    lines = ["## Known library issues", "", "From this run's data (limit violations and failure kinds counted on "
+             "reachable and near-singular targets only; `accuracy` = returned angles whose pose misses the "
+             "tolerance, `joint_limits` = angles outside the limits):", ""]
+    lines += [f"- **{who}**: {what}" for who, what in derived_issues(results, messages)] or ["- none found"]
     lines += ["", "Found while writing the adapters (`bench/adapters/known_issues.toml`):", ""]
-    lines += [f"- **{who}**: {what}" for who, what in known_issues()]
+    lines += [f"- **{who}**: {' '.join(what.split())}" for who, what in known_issues()]
     return "\n".join(lines + [""])
+
+
+def machine_section(results: Results) -> str:
+    """The machine and versions each results file came from."""
+    if not results.metas:
+        return ""
+    keys = ("utc_date", "profile", "seed", "git_commit", "cpu", "cpu_count", "platform", "python", "torch_threads")
+    table = pd.DataFrame({name: {k: meta.get(k, MISSING) for k in keys} for name, meta in results.metas.items()})
+    lines = ["## Machine and versions", "", markdown(table.rename_axis("file")), ""]
+    versions: dict[str, str] = {}
+    for meta in results.metas.values():
+        versions.update(meta.get("versions", {}))
+    if versions:
+        lines += [markdown(pd.DataFrame({"version": versions}).rename_axis("distribution")), ""]
+    return "\n".join(lines)
 
 
 # -- entry points --------------------------------------------------------------------------
 
 
-def extra_sections(out: Path) -> list[str]:
-    """The markdown of EXTRA_SECTIONS (a failing section says so instead of breaking the report)."""
-    import importlib
-
-    parts = []
+def extra_section_functions() -> list[tuple[str, object]]:
+    """(target, function) of EXTRA_SECTIONS; an import error or a missing function propagates."""
+    functions = []
     for target in EXTRA_SECTIONS:
         module, _, function = target.partition(":")
+        functions.append((target, getattr(importlib.import_module(module), function)))
+    return functions
+
+
+def render_report(out: Path) -> tuple[str, list[str]]:
+    """The markdown of REPORT.md and the sections that failed ("name: error"), writing the plots into
+    out as a side effect. A failing section is replaced by a line saying why."""
+    out = Path(out)
+    results = load_results(out)
+    colors = plots.library_colors(results.libraries())
+    messages = failure_messages(results.runs)
+    failures: list[str] = []
+
+    def section(name: str, render) -> str:
         try:
-            render = getattr(importlib.import_module(module), function)
-        except (ModuleNotFoundError, AttributeError):
-            continue
-        try:
-            parts.append(render(out))
-        except Exception as exc:  # noqa: BLE001 - one section must not lose the report
-            parts.append(f"_Section {target} failed: {type(exc).__name__}: {exc}_\n")
-    return parts
+            return render()
+        except Exception as exc:  # noqa: BLE001 - reported in the text and by ReportError
+            failures.append(f"{name}: {type(exc).__name__}: {exc}")
+            return f"_Section {name} could not be built: {type(exc).__name__}: {exc}_\n"
+
+    parts = [header(results)]
+    if results.metas:
+        parts.append(section("summary", lambda: answer_section(results)))
+    for robot in results.robots():
+        parts += [f"## Robot: {robot}\n",
+                  section(f"{robot} summary", lambda r=robot: summary_markdown(results, r, "###", f"{r}: summary")),
+                  section(f"{robot} conformance", lambda r=robot: conformance_section(results, r)),
+                  section(f"{robot} timing", lambda r=robot: timing_section(results, r, colors)),
+                  section(f"{robot} IK", lambda r=robot: ik_section(results, r, colors, messages))]
+    if not results.robots():
+        parts += ["## Conformance, timing and IK\n\nNot run yet (`python -m bench conformance`, "
+                  "`python -m bench timing`, `python -m bench ik`).\n"]
+    parts += [section(target, lambda f=function: f(out)) for target, function in extra_section_functions()]
+    parts += [section("known library issues", lambda: issues_section(results, messages)),
+              section("IK method", lambda: ik_method_section(results)),
+              machine_section(results)]
+    return "\n".join(p for p in parts if p), failures
 
 
 def build_report(out: Path) -> str:
-    """The markdown of REPORT.md (writes the plots into out as a side effect, see PLOTS)."""
-    out = Path(out)
-    conformance, conf_meta = load(out, "conformance.csv", CONFORMANCE_TEXT)
-    timing, timing_meta = load(out, "timing.csv")
-    summary, ik_meta = load(out, "ik_summary.csv")
-    metas = {name: meta for name, meta in (("conformance.csv", conf_meta), ("timing.csv", timing_meta),
-                                           ("ik_summary.csv", ik_meta)) if meta}
-    parts = [
-        header(metas),
-        conformance_section(conformance),
-        timing_section(timing, out),
-        ik_section(summary, ik_meta, out),
-        *extra_sections(out),
-        issues_section(derived_issues(conformance, timing, summary)),
-    ]
-    return "\n".join(parts)
+    """The markdown of REPORT.md (see render_report)."""
+    return render_report(out)[0]
 
 
 def write_report(out: Path) -> Path:
-    return atomic_write_text(Path(out) / "REPORT.md", build_report(out))
+    """Write REPORT.md into out; raise ReportError after writing when a section failed."""
+    text, failures = render_report(out)
+    path = atomic_write_text(Path(out) / "REPORT.md", text)
+    if failures:
+        raise ReportError(f"{len(failures)} report section(s) failed ({path} says where): " + "; ".join(failures))
+    return path
 
 
 def run_step(ctx) -> list[Path]:
-    """The CLI's report step: REPORT.md and the plots it links."""
+    """The CLI's report step: REPORT.md and the plots it links, their full paths printed."""
     path = write_report(ctx.out)
     text = path.read_text(encoding="utf-8")
-    return [path, *(p for p in sorted(ctx.out.glob("*.png")) if f"]({p.name})" in text)]
+    written = [path, *(p for p in sorted(Path(ctx.out).glob("*.png")) if f"]({p.name})" in text)]
+    robots = load_results(ctx.out, with_runs=False).robots()
+    print(f"[report] robots in {ctx.out}: {', '.join(robots) or 'none (no results yet)'}; wrote "
+          + ", ".join(str(p) for p in written), file=ctx.progress_stream)
+    return written

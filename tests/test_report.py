@@ -55,10 +55,11 @@ def results_dir(tmp_path_factory, tiny_reachable):
 
 
 def test_report_has_every_section(results_dir):
+    """The end-to-end report on real (fake-adapter) steps has the summary, the robot's sections and the issues."""
     text = (results_dir / "REPORT.md").read_text()
-    for heading in ("## Machine and versions", "## Conformance", "## Timing", "## Inverse kinematics",
-                    "## Known library issues", "### op3: each library vs the reference",
-                    "### op3, default tolerances, reachable targets"):
+    for heading in ("## Summary", "### op3", "## Robot: op3", "### op3: conformance", "### op3: timing",
+                    "### op3: inverse kinematics", "#### op3, default tolerances, reachable targets",
+                    "## Known library issues", "## How the IK numbers are made", "## Machine and versions"):
         assert heading in text, heading
     assert "Intel" in text or "AMD" in text or "cpu" in text
     assert "not run: no GPU" in text  # unavailable libraries are cells, not gaps
@@ -69,8 +70,9 @@ def test_report_has_every_section(results_dir):
 
 
 def test_report_plots_are_pngs_and_linked(results_dir):
+    """Every plot the report makes is a PNG next to it and linked from it."""
     pngs = sorted(p.name for p in results_dir.glob("*.png"))
-    assert pngs == ["ik_success_vs_time_op3_default.png", "timing_batch_op3.png"]
+    assert pngs == ["ik_methods_op3_default.png", "ik_success_vs_time_op3_default.png", "timing_batch_op3.png"]
     text = (results_dir / "REPORT.md").read_text()
     for name in pngs:
         assert (results_dir / name).read_bytes()[:8] == PNG_MAGIC
@@ -78,11 +80,13 @@ def test_report_plots_are_pngs_and_linked(results_dir):
 
 
 def test_report_without_results_says_what_to_run(tmp_path):
+    """An empty folder gives a report that says which commands write the results."""
     text = report.build_report(tmp_path)
-    assert "No results yet" in text and "Not run yet (`python -m bench timing`)" in text
+    assert "No results yet" in text and "`python -m bench timing`" in text
 
 
 def test_fmt_time():
+    """Times get a readable unit and 3 significant digits."""
     assert report.fmt_time(1.234e-7) == "123 ns"
     assert report.fmt_time(2.5e-5) == "25 µs"
     assert report.fmt_time(0.5) == "500 ms"
@@ -90,8 +94,11 @@ def test_fmt_time():
 
 
 def test_cli_report_command(results_dir, capsys):
+    """`report --out DIR` exits 0, prints the real paths in DIR and the robots its CSVs hold."""
     assert main(["report", "--out", str(results_dir)]) == 0
-    assert "report: done in" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "report: done in" in err and str(results_dir / "REPORT.md") in err
+    assert f"robots in {results_dir}: op3;" in err and "textbook_biped" not in err
 
 
 def test_step_failures_do_not_stop_the_run(tmp_path, capsys):

@@ -1,0 +1,270 @@
+"""The report's answer: per robot, one row per library with its correctness, speed and IK numbers.
+
+A cell is a (text, value) pair: value is the number the best-marking compares
+(None for a cell that says why it has no number). In every column the best
+value is set in bold: the lowest deviation, time and limit-violation rate, the
+highest success rate. The IK columns are each library's best method on the
+reachable targets (highest success, then lowest median time) from the first
+start policy, at the `default` tolerances when the robot ran them; its
+near-singular numbers pool every near-singular family, its limit violations
+pool the reachable and near-singular targets (both from the per-solve table,
+through the protocol's own summarize_runs).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+
+from .ik_protocol import IKProtocolSettings, summarize_runs
+from .report_data import (MISSING, UNREACHABLE, Results, conformance_baseline, fmt_pct, fmt_sci, fmt_us,
+                          ik_profile, is_near_singular, markdown, position_only, robot_line, short_status)
+from .results import STATUS_OK
+from .workloads import START_POLICIES
+
+
+@dataclass(frozen=True)
+class Column:
+    title: str
+    better: str  # "lower" | "higher" | "" (not compared)
+    group: str  # the step whose data fills it (a group the step did not run for the robot is left out)
+
+
+COLUMNS = (
+    Column("FK dev. [m] ↓", "lower", "conformance"),
+    Column("FK rot. dev. [rad] ↓", "lower", "conformance"),
+    Column("Jac. dev. ↓", "lower", "conformance"),
+    Column("FK [µs/call] ↓", "lower", "timing"),
+    Column("Jac. [µs/call] ↓", "lower", "timing"),
+    Column("FK batched [µs/config] ↓", "lower", "timing"),
+    Column("Jac. batched [µs/config] ↓", "lower", "timing"),
+    Column("IK method", "", "IK"),
+    Column("reach. success [%] ↑", "higher", "IK"),
+    Column("reach. median [µs] ↓", "lower", "IK"),
+    Column("near-sing. success [%] ↑", "higher", "IK"),
+    Column("near-sing. median [µs] ↓", "lower", "IK"),
+    Column("limits violated [%] ↓", "lower", "IK"),
+)
+LEGEND = (
+    "↓ lower is better, ↑ higher is better, **bold** = best of the column. *dev.*: largest deviation from "
+    "`{baseline}` over the conformance configurations and both soles (FK: position in m, rotation = angle of "
+    "R_aᵀR_b in rad; Jacobian: largest entry of J_a − J_b). *µs/call*: median of one call (FK of both soles, "
+    "Jacobian of the left sole). *µs/config*: median batched call time / N at N = {n}. IK: *method* = the "
+    "library's best on reachable targets ({start} start, {profile} tolerances); *success* = % of targets the "
+    "independent check passes; *median* = µs per solve; *near-sing.* = every near-singular family pooled; "
+    "*limits violated* = % of answers outside the joint limits (reachable and near-singular)."
+)
+NOT_RUN = "not run"
+BASELINE = "baseline"
+
+
+def cell(text: str, value: float | None = None) -> tuple[str, float | None]:
+    return text, (float(value) if value is not None and np.isfinite(value) else None)
+
+
+# -- conformance ---------------------------------------------------------------------------
+
+
+def conformance_cells(results: Results, robot: str, library: str) -> list:
+    table = results.conformance
+    if table is None:
+        return [cell("not run (no conformance.csv)")] * 3
+    part = table[(table["robot"] == robot) & (table["statistic"] == "max")]
+    if len(results.conformance_libraries(robot)) == 1:
+        return [cell("needs ≥ 2 libraries")] * 3
+    if part.empty:
+        return [cell(NOT_RUN)] * 3
+    baseline = conformance_baseline(results, robot)
+    if library == baseline:
+        return [cell(BASELINE)] * 3
+    pair = part[((part["library_a"] == baseline) & (part["library_b"] == library))
+                | ((part["library_b"] == baseline) & (part["library_a"] == library))]
+    cells = []
+    for quantity in ("position", "rotation", "jacobian"):
+        row = pair[pair["quantity"] == quantity]
+        if row.empty:
+            cells.append(cell(NOT_RUN))
+        elif np.isfinite(row["value"].iloc[0]):
+            cells.append(cell(fmt_sci(row["value"].iloc[0]), row["value"].iloc[0]))
+        else:
+            cells.append(cell(short_status(row["note"].iloc[0] or "no value")))
+    return cells
+
+
+# -- timing --------------------------------------------------------------------------------
+
+
+def largest_batch(timing: pd.DataFrame | None, robot: str) -> int | None:
+    if timing is None:
+        return None
+    sizes = timing[(timing["robot"] == robot) & (timing["operation"] == "fk_batch")]["setting"]
+    return max((int(s) for s in sizes), default=None)
+
+
+def _timing_cell(timing: pd.DataFrame, robot: str, library: str, operation: str, setting: str, metric: str):
+    rows = timing[(timing["robot"] == robot) & (timing["library"] == library) & (timing["operation"] == operation)
+                  & (timing["setting"] == setting)]
+    if rows.empty:
+        return cell(NOT_RUN)
+    if (rows["status"] != STATUS_OK).all():
+        return cell(short_status(rows["status"].iloc[0]))
+    row = rows[rows["metric"] == metric]
+    if row.empty or not np.isfinite(row["value"].iloc[0]):
+        return cell("no data")
+    loop = " (loop)" if row["note"].iloc[0] == "python loop" else ""
+    return cell(fmt_us(row["value"].iloc[0]) + loop, row["value"].iloc[0])
+
+
+def timing_cells(results: Results, robot: str, library: str) -> list:
+    timing = results.timing
+    if timing is None:
+        return [cell("not run (no timing.csv)")] * 4
+    n = largest_batch(timing, robot)
+    cells = [_timing_cell(timing, robot, library, op, "1", "time_median") for op in ("fk", "jacobian")]
+    for op in ("fk_batch", "jacobian_batch"):
+        cells.append(_timing_cell(timing, robot, library, op, str(n), "time_per_config_median") if n
+                     else cell(NOT_RUN))
+    return cells
+
+
+# -- IK ------------------------------------------------------------------------------------
+
+
+@dataclass
+class IKChoice:
+    """Which rows of the IK tables the summary reports for one robot."""
+
+    profile: str | None
+    start: str | None
+    pooled: pd.DataFrame | None  # summarize_runs of the pooled workloads ("near_singular", "pooled")
+
+
+def ik_choice(results: Results, robot: str) -> IKChoice:
+    """The profile and start the summary reports for robot, and its pooled workloads (computed once)."""
+    key = ("ik_choice", robot)
+    if key not in results.cache:
+        results.cache[key] = _ik_choice(results, robot)
+    return results.cache[key]
+
+
+def _ik_choice(results: Results, robot: str) -> IKChoice:
+    summary = results.summary
+    if summary is None:
+        return IKChoice(None, None, None)
+    profile = ik_profile(summary, robot)
+    ran = summary[(summary["robot"] == robot) & (summary["setting"] == profile) & (summary["workload"] != "")]
+    starts = list(dict.fromkeys(ran["start_policy"]))
+    start = next((s for s in START_POLICIES if s in starts), starts[0] if starts else None)
+    pooled = None
+    if results.runs is not None and profile is not None:
+        runs = results.runs
+        runs = runs[(runs["robot"] == robot) & (runs["profile"] == profile) & (runs["start_policy"] == start)]
+        near = runs[is_near_singular(runs["workload"])].assign(workload="near_singular")
+        both = runs[(runs["workload"] != UNREACHABLE)].assign(workload="pooled")
+        settings = results.meta("ik_summary.csv").get("ik_settings", {})
+        protocol = IKProtocolSettings(**{k: settings[k] for k in ("joint_limit_tol", "sgm_shift_s") if k in settings})
+        pooled = summarize_runs(pd.concat([near, both], ignore_index=True), protocol)
+    return IKChoice(profile, start, pooled)
+
+
+def _metric(frame: pd.DataFrame, metric: str) -> float:
+    row = frame[(frame["metric"] == metric) & (frame["status"] == STATUS_OK)]
+    return float(row["value"].iloc[0]) if len(row) else float("nan")
+
+
+def ik_cells(results: Results, robot: str, library: str, choice: IKChoice) -> list:
+    summary = results.summary
+    if summary is None:
+        return [cell("not run (no ik_summary.csv)")] * 6
+    mine = summary[(summary["robot"] == robot) & (summary["library"] == library)]
+    if mine.empty:
+        return [cell(NOT_RUN)] * 6
+    failed = mine[(mine["workload"] == "") & (mine["status"] != STATUS_OK)]
+    reach = mine[(mine["workload"] == "reachable") & (mine["setting"] == choice.profile)
+                 & (mine["start_policy"] == choice.start)]
+    if reach.empty:
+        why = short_status(failed["status"].iloc[0]) if len(failed) else NOT_RUN
+        return [cell(why)] * 6
+    scores = {method: (_metric(group, "success_rate"), _metric(group, "time_median"))
+              for method, group in reach.groupby("method", sort=False)}
+    method = min(scores, key=lambda m: (-np.nan_to_num(scores[m][0], nan=-1.0), np.nan_to_num(scores[m][1], nan=np.inf)))
+    success, median = scores[method]
+    cells = [cell(method), cell(fmt_pct(success), success), cell(fmt_us(median), median)]
+    if choice.pooled is None:
+        return cells + [cell("needs ik_runs.csv")] * 3
+    mine_pooled = choice.pooled[(choice.pooled["library"] == library) & (choice.pooled["method"] == method)]
+    near = mine_pooled[mine_pooled["workload"] == "near_singular"]
+    if near.empty:
+        cells += [cell(NOT_RUN)] * 2
+    else:
+        near_success, near_median = _metric(near, "success_rate"), _metric(near, "time_median")
+        cells += [cell(fmt_pct(near_success), near_success), cell(fmt_us(near_median), near_median)]
+    violations = _metric(mine_pooled[mine_pooled["workload"] == "pooled"], "limit_violation_rate")
+    return cells + [cell(fmt_pct(violations), violations)]
+
+
+# -- the table -----------------------------------------------------------------------------
+
+
+def mark_best(rows: list[list[tuple[str, float | None]]]) -> list[list[str]]:
+    """Cell texts with the best value of each compared column in bold (every tie)."""
+    texts = [[text for text, _ in row] for row in rows]
+    for j, column in enumerate(COLUMNS):
+        values = [row[j][1] for row in rows if row[j][1] is not None]
+        if not column.better or len(values) < 2:
+            continue
+        best = min(values) if column.better == "lower" else max(values)
+        for i, row in enumerate(rows):
+            if row[j][1] is not None and row[j][1] == best:
+                texts[i][j] = f"**{texts[i][j]}**"
+    return texts
+
+
+def summary_table(results: Results, robot: str) -> pd.DataFrame:
+    """The robot's summary: one row per library of the CSVs, every column of COLUMNS, best in bold."""
+    choice = ik_choice(results, robot)
+    libraries = results.libraries(robot)
+    rows = [conformance_cells(results, robot, lib) + timing_cells(results, robot, lib)
+            + ik_cells(results, robot, lib, choice) for lib in libraries]
+    return pd.DataFrame(mark_best(rows), index=pd.Index(libraries, name="library"),
+                        columns=[c.title for c in COLUMNS])
+
+
+def not_run_groups(table: pd.DataFrame) -> list[str]:
+    """The column groups whose every cell of the table starts with 'not run' (the step skipped the robot)."""
+    groups = dict.fromkeys(c.group for c in COLUMNS)
+    return [g for g in groups
+            if all(str(v).startswith(NOT_RUN) for c in COLUMNS if c.group == g and c.title in table
+                   for v in table[c.title])]
+
+
+def legend(results: Results, robot: str) -> str:
+    """One line: every column, its unit, and which way is better."""
+    choice = ik_choice(results, robot)
+    return LEGEND.format(baseline=conformance_baseline(results, robot) or "the reference",
+                         n=largest_batch(results.timing, robot) or MISSING, start=choice.start or MISSING,
+                         profile=choice.profile or MISSING)
+
+
+def ik_note(results: Results, robot: str) -> str:
+    if position_only(results, robot):
+        return "Position-only IK targets on this robot: success ignores the sole's rotation."
+    return ""
+
+
+def summary_markdown(results: Results, robot: str, heading: str = "###", title: str = "") -> str:
+    """The robot's summary table with its legend (markdown); column groups the steps did not run for
+    the robot are left out, with a line saying so."""
+    full = summary_table(results, robot)
+    skipped = not_run_groups(full)
+    table = full[[c.title for c in COLUMNS if c.group not in skipped]]
+    lines = [f"{heading} {title or robot}", "", robot_line(results, robot), "", markdown(table), "",
+             legend(results, robot), ""]
+    if skipped:
+        reason = ", ".join(dict.fromkeys(str(v) for g in skipped for c in COLUMNS if c.group == g
+                                         for v in full[c.title]))
+        lines += [f"Not in this table: {', '.join(skipped)} ({reason} for {robot}).", ""]
+    note = ik_note(results, robot)
+    return "\n".join(lines + ([note, ""] if note else []))
