@@ -377,7 +377,8 @@ def derived_issues(results: Results, messages: pd.DataFrame, position_tol: float
         broken = timing[timing["status"].str.startswith("error")]
         for row in broken.drop_duplicates(["library", "robot", "operation"]).itertuples():
             issues.append((row.library, f"{row.robot}: timing of {row.operation} failed: {short_status(row.status, 200)}"))
-    return issues
+    order = {name: i for i, name in enumerate(results.libraries())}  # one library's issues together
+    return sorted(issues, key=lambda issue: order.get(issue[0].split("/")[0], len(order)))
 
 
 def _failure_issues(results: Results, messages: pd.DataFrame) -> list[tuple[str, str]]:

@@ -104,10 +104,11 @@ def largest_batch(timing: pd.DataFrame | None, robot: str) -> int | None:
 
 
 def _timing_cell(timing: pd.DataFrame, robot: str, library: str, operation: str, setting: str, metric: str):
-    rows = timing[(timing["robot"] == robot) & (timing["library"] == library) & (timing["operation"] == operation)
-                  & (timing["setting"] == setting)]
-    if rows.empty:
-        return cell(NOT_RUN)
+    case = timing[(timing["robot"] == robot) & (timing["library"] == library) & (timing["operation"] == operation)]
+    rows = case[case["setting"] == setting]
+    if rows.empty:  # a case that could not run may keep one status row at another batch size
+        failed = case[case["status"] != STATUS_OK]
+        return cell(short_status(failed["status"].iloc[0]) if len(failed) else NOT_RUN)
     if (rows["status"] != STATUS_OK).all():
         return cell(short_status(rows["status"].iloc[0]))
     row = rows[rows["metric"] == metric]

@@ -151,3 +151,228 @@ def test_ik_step_resume_reuses_solves(tmp_path):
         again = read_table(step_ik(replace(ctx, resume=True))[0])
     assert first["time_s"].tolist() == again["time_s"].tolist()  # same measured times: reused
     assert not (tmp_path / ".tmp-checkpoint").exists()
+
+
+# -- synthetic results: two robots (one with 3-joint legs), five libraries --------------------
+
+from bench import plots  # noqa: E402
+from bench.ik_protocol import RUN_COLUMNS  # noqa: E402
+from bench.report_data import load_results  # noqa: E402
+from bench.report_summary import COLUMNS, summary_table  # noqa: E402
+from bench.results import summary_row  # noqa: E402
+
+ROBOTS = {"walker6": 6, "leg3": 3}  # robot -> joints per leg (leg3: position-only IK)
+# library -> (FK s per call, batched s per config, FK deviation vs the reference, {method: share of failures})
+LIBRARIES = {"ref": (1e-4, 1e-4, None, {"newton": 0.5, "closed": 0.0}),
+             "quick_lib": (2e-6, 5e-7, 1e-16, {"lm": 0.25}),
+             "slow_lib": (2e-5, 1e-5, 3e-9, {"qp": 0.75})}
+MISSING_LIB, BROKEN_LIB = ("absent_lib", "not installed: absentdist"), ("broken_lib", "error: RuntimeError: boom")
+WORKLOADS = ("reachable", "near_singular_knee", "near_singular_aligned", "unreachable")
+N_TARGETS = 8
+
+
+def _spec(robot: str, dof: int) -> dict:
+    return {"name": robot, "leg_joints": {side: [f"{side}_{i}" for i in range(dof)] for side in ("left", "right")}}
+
+
+def _conformance(robot: str) -> list[dict]:
+    rows = []
+    others = [(lib, dev, "") for lib, (_, _, dev, _) in LIBRARIES.items() if dev is not None]
+    others += [(MISSING_LIB[0], None, MISSING_LIB[1]), (BROKEN_LIB[0], None, "failed: RuntimeError: boom")]
+    for lib, dev, note in others:
+        for quantity in ("position", "rotation", "jacobian", "total_mass", "com"):
+            for statistic in ("max", "median"):
+                rows.append({"library_a": "ref", "library_b": lib, "robot": robot, "quantity": quantity,
+                             "statistic": statistic, "value": dev if dev is not None else float("nan"),
+                             "unit": "m", "n_configs": 10, "n_frames": 2, "note": note, "version_a": "1",
+                             "version_b": "1"})
+    return rows
+
+
+def _timing(robot: str) -> list[dict]:
+    rows = []
+    for lib, (call, per_config, _, _) in LIBRARIES.items():
+        for operation in ("fk", "jacobian"):
+            for metric in ("time_median", "time_iqr", "time_per_config_median", "time_per_config_iqr"):
+                rows.append(summary_row(library=lib, library_version="1", robot=robot, operation=operation,
+                                        setting=1, metric=metric, value=call, unit="s"))
+        for operation in ("fk_batch", "jacobian_batch"):
+            for n in (1, 100):
+                value = call if n == 1 else per_config
+                for metric in ("time_median", "time_per_config_median", "time_per_config_iqr"):
+                    rows.append(summary_row(library=lib, library_version="1", robot=robot, operation=operation,
+                                            setting=n, metric=metric, value=value * (n if metric == "time_median"
+                                                                                     else 1), unit="s",
+                                            note="python loop" if lib == "ref" else "native batch"))
+    for lib, status in (MISSING_LIB, BROKEN_LIB):
+        for operation in ("fk", "jacobian", "fk_batch", "jacobian_batch"):
+            rows.append(summary_row(library=lib, library_version="1", robot=robot, operation=operation, setting=1,
+                                    metric="time_per_config_median", value=float("nan"), unit="s", status=status))
+    return rows
+
+
+def _runs(robot: str) -> list[dict]:
+    rows = []
+    for lib, (call, _, _, methods) in LIBRARIES.items():
+        for method, fail_share in methods.items():
+            for workload in WORKLOADS:
+                for start in ("nominal", "random"):
+                    for i in range(N_TARGETS):
+                        ok = workload != "unreachable" and i >= fail_share * N_TARGETS
+                        rows.append({c: float("nan") for c in RUN_COLUMNS} | {
+                            "library": lib, "library_version": "1", "robot": robot, "method": method,
+                            "workload": workload, "start_policy": start, "profile": "default", "target_index": i,
+                            "frame": "left_sole", "seed": 1, "workload_size": N_TARGETS, "position_tol": 1e-5,
+                            "rotation_tol": 1e-5, "time_limit": 1.0, "success": ok,
+                            "failure_kind": "" if ok else "accuracy", "failure": "" if ok else "position error",
+                            "returned": True, "library_success": ok, "flag_correct": 1.0, "position_error": 0.0,
+                            "rotation_error": 0.0, "limit_violation": 0.0, "time_s": call * 10 * (1 + i),
+                            "charged_time_s": call * 10 if ok else 1.0, "iterations": 5, "measure": 0.0,
+                            "batch_size": 1, "message": "converged" if ok else f"max_iter {100 + i} reached",
+                            "settings_used": ""})
+    return rows
+
+
+def write_synthetic(out, libraries=None):
+    """A results folder with the schema's writers: ROBOTS × LIBRARIES, plus a not-installed and a failing
+    library in every table."""
+    from bench.ik_protocol import IKProtocolSettings
+    import pandas as pd
+
+    meta = run_metadata(seed=1, profile="quick", step="test") | {
+        "robot_specs": {robot: _spec(robot, dof) for robot, dof in ROBOTS.items()}}
+    conformance = pd.DataFrame([r for robot in ROBOTS for r in _conformance(robot)])
+    write_table(conformance, out / "conformance.csv", meta)
+    write_summary(pd.DataFrame([r for robot in ROBOTS for r in _timing(robot)]), out / "timing.csv", meta)
+    runs = pd.DataFrame([r for robot in ROBOTS for r in _runs(robot)], columns=list(RUN_COLUMNS))
+    write_table(runs, out / "ik_runs.csv", meta)
+    status = [summary_row(library=lib, library_version="1", robot=robot, operation="ik", metric="success_rate",
+                          value=float("nan"), unit="%", status=why)
+              for robot in ROBOTS for lib, why in (MISSING_LIB, BROKEN_LIB)]
+    settings = IKProtocolSettings()
+    write_summary(summarize_runs(runs, settings, status), out / "ik_summary.csv",
+                  meta | {"ik_settings": settings.__dict__})
+    return out
+
+
+@pytest.fixture(scope="module")
+def synthetic(tmp_path_factory):
+    out = write_synthetic(tmp_path_factory.mktemp("synthetic"))
+    report.write_report(out)
+    return out
+
+
+def _column(table, prefix):
+    return table[next(c.title for c in COLUMNS if c.title.startswith(prefix))]
+
+
+def test_summary_cells_and_best_marking(synthetic):
+    """Summary cells come from the CSVs in µs, with the best of each column bold and the reason in empty cells."""
+    table = summary_table(load_results(synthetic), "walker6")
+    assert list(table.index) == ["ref", "quick_lib", "slow_lib", "absent_lib", "broken_lib"]
+    assert _column(table, "FK dev.")["ref"] == "baseline"
+    assert _column(table, "FK dev.")["quick_lib"] == "**1.0e-16**" and _column(table, "FK dev.")["slow_lib"] == "3.0e-09"
+    assert _column(table, "FK dev.")["absent_lib"] == "not installed: absentdist"
+    assert _column(table, "FK dev.")["broken_lib"] == "failed: RuntimeError: boom"
+    assert _column(table, "FK [µs/call]").tolist() == ["100", "**2**", "20", "not installed: absentdist",
+                                                       "error: RuntimeError: boom"]
+    assert _column(table, "FK batched").tolist() == ["100 (loop)", "**0.5**", "10", "not installed: absentdist",
+                                                     "error: RuntimeError: boom"]
+    assert _column(table, "IK method").tolist()[:3] == ["closed", "lm", "qp"]  # ref: its best method
+    assert _column(table, "reach. success").tolist()[:3] == ["**100.0**", "75.0", "25.0"]
+    assert _column(table, "near-sing. success").tolist()[:3] == ["**100.0**", "75.0", "25.0"]
+    assert _column(table, "reach. success")["absent_lib"] == "not installed: absentdist"
+    assert _column(table, "reach. success")["broken_lib"] == "error: RuntimeError: boom"
+
+
+def test_every_robot_gets_a_section_and_position_only_is_said(synthetic):
+    """Both robots have a summary and a section; the 3-joint legs are reported as position-only IK."""
+    text = (synthetic / "REPORT.md").read_text()
+    assert text.index("## Summary") < text.index("## Robot: walker6") < text.index("## Robot: leg3")
+    for robot in ROBOTS:
+        for heading in (f"### {robot}\n", f"### {robot}: summary", f"### {robot}: conformance",
+                        f"### {robot}: timing", f"### {robot}: inverse kinematics"):
+            assert heading in text, heading
+    leg3 = text[text.index("## Robot: leg3"):]
+    assert "left leg 3 joints" in leg3 and "**positions only**" in leg3 and "| position only" in leg3
+    walker = text[text.index("## Robot: walker6"):text.index("## Robot: leg3")]
+    assert "full 6-D sole poses" in walker and "position only" not in walker
+    assert "↓ lower is better, ↑ higher is better" in text and "µs per call" in text and "µs per configuration" in text
+
+
+def test_failure_kinds_and_library_messages_are_issues(synthetic):
+    """The issues section counts each library's failures by kind with its own messages, and renders the TOML."""
+    text = (synthetic / "REPORT.md").read_text()
+    issues = text[text.index("## Known library issues"):]
+    assert ("**slow_lib/qp**: walker6: 36 of 48 reachable/near-singular solves fail (75.0 %): accuracy 36; "
+            "the library says 'max_iter 100 reached' ×36.") in issues  # messages differing in numbers group
+    assert "bench/adapters/known_issues.toml" in issues and report.known_issues()[0][0] in issues
+
+
+def test_plots_are_written_for_every_robot(synthetic):
+    """Each robot gets its batch-timing plot and both IK plots, linked from the report."""
+    text = (synthetic / "REPORT.md").read_text()
+    for robot in ROBOTS:
+        for name in (f"timing_batch_{robot}.png", f"ik_success_vs_time_{robot}_default.png",
+                     f"ik_methods_{robot}_default.png"):
+            assert (synthetic / name).read_bytes()[:8] == PNG_MAGIC and f"]({name})" in text
+    assert "Up-left is better" in text
+
+
+def test_ik_plots_scale_to_eight_libraries_and_six_methods():
+    """8 libraries × 6 methods: one colour per library, ≤ 6 legend entries per panel, one figure legend."""
+    import pandas as pd
+
+    libraries = [f"library_{i}" for i in range(8)]
+    rows = [summary_row(library=lib, library_version="1", robot="r", operation="ik", method=f"method_{m}",
+                        setting="default", workload=w, start_policy=s, metric=metric, value=value, unit=unit)
+            for lib in libraries for m in range(6) for w in WORKLOADS[:3] for s in ("nominal", "random")
+            for metric, value, unit in (("success_rate", 10.0 * m, "%"), ("time_median", 1e-5 * (m + 1), "s"))]
+    summary = pd.DataFrame(rows)
+    colors = plots.library_colors(libraries)
+    assert len(set(colors.values())) == 8
+    overview = plots.ik_overview_figure(summary, "r", "default", colors)
+    assert len(overview.axes) == 3 and all(ax.get_legend() is None for ax in overview.axes)
+    assert len(overview.legends[0].get_texts()) == 8 + 2  # libraries + the two start policies
+    methods = plots.ik_methods_figure(summary, "r", "default", colors)
+    visible = [ax for ax in methods.axes if ax.get_visible()]
+    assert len(visible) == 8 and all(len(ax.get_legend().get_texts()) == 6 for ax in visible)
+    ticks = visible[-1].xaxis.get_major_formatter()
+    assert (ticks(1e-5), ticks(1e-3), ticks(1.0)) == ("10 µs", "1 ms", "1 s")  # log ticks carry their unit
+    assert plots.figure_png(overview)[:8] == PNG_MAGIC and plots.figure_png(methods)[:8] == PNG_MAGIC
+
+
+def test_conformance_of_one_library_says_two_are_needed(tmp_path):
+    """Conformance run with one library (no pair written) tells the reader it needs two."""
+    import pandas as pd
+
+    meta = run_metadata(seed=1, profile="quick", step="conformance") | {"robots": ["solo"], "libraries": ["ref"]}
+    write_table(pd.DataFrame(columns=list(_conformance("x")[0])), tmp_path / "conformance.csv", meta)
+    text = report.build_report(tmp_path)
+    assert "it needs two or more, and this run had only ref" in text and "## Robot: solo" in text
+
+
+def test_failing_section_is_reported_and_fails_the_step(synthetic, tmp_path, monkeypatch):
+    """A section raising on the data is named in REPORT.md and makes write_report (and the step) fail."""
+    out = write_synthetic(tmp_path)
+    monkeypatch.setattr(report, "EXTRA_SECTIONS", ("json:loads",))  # loads(Path) raises TypeError
+    with pytest.raises(report.ReportError, match="json:loads: TypeError"):
+        report.write_report(out)
+    assert "_Section json:loads could not be built: TypeError" in (out / "REPORT.md").read_text()
+    ctx = RunContext(out=out, profile=PROFILES["quick"], robots=(), libraries=(), seed=1)
+    with open(os.devnull, "w") as quiet:
+        assert run_steps(replace(ctx, progress_stream=quiet), [Step("report", "bench.report:run_step", "r")]) == 1
+
+
+def test_unimportable_section_module_is_an_error(tmp_path, monkeypatch):
+    """A section module that does not exist is an ImportError, not a silently skipped section."""
+    monkeypatch.setattr(report, "EXTRA_SECTIONS", ("bench.no_such_section:report_section",))
+    with pytest.raises(ModuleNotFoundError):
+        report.build_report(tmp_path)
+
+
+def test_bad_out_is_a_clear_error():
+    """`--out` that cannot be a folder exits with a message naming it, not a traceback."""
+    with pytest.raises(SystemExit) as exit_info:
+        main(["report", "--out", "/dev/null/x"])
+    assert "--out /dev/null/x: cannot create the results folder" in str(exit_info.value.code)

@@ -20,7 +20,9 @@ from .singular_postures import FAMILIES, MEASURE_COLUMNS  # noqa: E402
 
 REFERENCE_STYLE = {"newton": ("tab:red", "-"), "lm": ("tab:blue", "-"), "dls": ("tab:green", "-"),
                    "analytic": ("black", ":")}
-PEER_COLORS = ("tab:purple", "tab:orange", "tab:brown", "tab:olive", "tab:cyan")
+# Peers: tab10 without the reference's red, blue and green, then tab20's light shades (12 before a repeat).
+PEER_COLORS = ("tab:purple", "tab:orange", "tab:brown", "tab:olive", "tab:cyan", "tab:pink", "tab:gray",
+               "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5")
 PANEL_TITLES = ("hip pitch", "knee", "ankle pitch")
 
 
@@ -60,11 +62,12 @@ def newton_vs_lm_figure(frame: pd.DataFrame) -> bytes:
             ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("angle about +y [deg]")
     axes[1][0].set_ylabel("angle [deg], clipped to ±200°")
-    axes[0][0].legend(fontsize=8)
-    axes[1][2].legend(fontsize=7, loc="best")
     fig.suptitle(f"Newton vs Levenberg-Marquardt through the straight-knee singularity — {robot} "
                  "(10 iterations per target, warm start; grey: last reachable target)")
     fig.tight_layout()
+    handles, labels = axes[1][0].get_legend_handles_labels()  # every line once, below the panels
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(4, len(labels)),
+               fontsize=8, frameon=False)
     return figure_png(fig)
 
 
