@@ -47,15 +47,18 @@ COLUMNS = (
     Column("near-sing. median [µs] ↓", "lower", "IK"),
     Column("limits violated [%] ↓", "lower", "IK"),
 )
-LEGEND = (
-    "↓ lower is better, ↑ higher is better, **bold** = best of the column. *dev.*: largest deviation from "
-    "`{baseline}` over the conformance configurations and both soles (FK: position in m, rotation = angle of "
-    "R_aᵀR_b in rad; Jacobian: largest entry of J_a − J_b). *µs/call*: median of one call (FK of both soles, "
-    "Jacobian of the left sole). *µs/config*: median batched call time / N at N = {n}. IK: *method* = the "
-    "library's best on reachable targets ({start} start, {profile} tolerances); *success* = % of targets the "
-    "independent check passes; *median* = µs per solve; *near-sing.* = every near-singular family pooled; "
-    "*limits violated* = % of answers outside the joint limits (reachable and near-singular)."
-)
+LEGEND = {  # column group -> its part of the legend line ("" always)
+    "": "↓ lower is better, ↑ higher is better, **bold** = best of the column.",
+    "conformance": "*dev.*: largest deviation from `{baseline}` over the conformance configurations and both "
+                   "soles (FK: position in m, rotation = angle of R_aᵀR_b in rad; Jacobian: largest entry of "
+                   "J_a − J_b).",
+    "timing": "*µs/call*: median of one call (FK of both soles, Jacobian of the left sole). *µs/config*: median "
+              "batched call time / N at N = {n}.",
+    "IK": "IK: *method* = the library's best on reachable targets ({start} start, {profile} tolerances); "
+          "*success* = % of targets the independent check passes; *median* = µs per solve; *near-sing.* = every "
+          "near-singular family pooled; *limits violated* = % of answers outside the joint limits (reachable "
+          "and near-singular).",
+}
 NOT_RUN = "not run"
 BASELINE = "baseline"
 
@@ -241,12 +244,13 @@ def not_run_groups(table: pd.DataFrame) -> list[str]:
                    for v in table[c.title])]
 
 
-def legend(results: Results, robot: str) -> str:
-    """One line: every column, its unit, and which way is better."""
+def legend(results: Results, robot: str, skipped=()) -> str:
+    """One line: every column shown (groups not in skipped), its unit, and which way is better."""
     choice = ik_choice(results, robot)
-    return LEGEND.format(baseline=conformance_baseline(results, robot) or "the reference",
-                         n=largest_batch(results.timing, robot) or MISSING, start=choice.start or MISSING,
-                         profile=choice.profile or MISSING)
+    values = dict(baseline=conformance_baseline(results, robot) or "the reference",
+                  n=largest_batch(results.timing, robot) or MISSING, start=choice.start or MISSING,
+                  profile=choice.profile or MISSING)
+    return " ".join(text.format(**values) for group, text in LEGEND.items() if group not in skipped)
 
 
 def ik_note(results: Results, robot: str) -> str:
@@ -262,7 +266,7 @@ def summary_markdown(results: Results, robot: str, heading: str = "###", title: 
     skipped = not_run_groups(full)
     table = full[[c.title for c in COLUMNS if c.group not in skipped]]
     lines = [f"{heading} {title or robot}", "", robot_line(results, robot), "", markdown(table), "",
-             legend(results, robot), ""]
+             legend(results, robot, skipped), ""]
     if skipped:
         reason = ", ".join(dict.fromkeys(str(v) for g in skipped for c in COLUMNS if c.group == g
                                          for v in full[c.title]))

@@ -350,6 +350,9 @@ def test_conformance_of_one_library_says_two_are_needed(tmp_path):
     write_table(pd.DataFrame(columns=list(_conformance("x")[0])), tmp_path / "conformance.csv", meta)
     text = report.build_report(tmp_path)
     assert "it needs two or more, and this run had only ref" in text and "## Robot: solo" in text
+    summary = text[text.index("## Summary"):text.index("## Robot: solo")]
+    assert "needs ≥ 2 libraries" in summary and "Not in this table: timing, IK" in summary
+    assert "µs/call" not in summary  # the legend describes only the columns shown
 
 
 def test_failing_section_is_reported_and_fails_the_step(synthetic, tmp_path, monkeypatch):

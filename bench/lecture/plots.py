@@ -95,6 +95,7 @@ def singularity_measures_figure(frame: pd.DataFrame) -> bytes:
             twin.set_ylabel(f"rank (dashed; {rank_at} at the singular posture)")
             ax.set_title(f"{robot}: {FAMILIES[family]}", fontsize=9)
             ax.set_xlabel(f"distance to the singular posture [rad] ({g['swept_joint'].iloc[0]})")
+            ax.set_ylabel("measure (log scale; → 0 at the singularity)")
             ax.grid(alpha=0.3, which="both")
     axes[0][0].legend(fontsize=7, loc="lower right")
     fig.suptitle("Singularity measures vs distance to the singular posture (|det| = manipulability and "
