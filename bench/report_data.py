@@ -103,8 +103,9 @@ class Results:
         return list(dict.fromkeys(list(part["library_a"]) + list(part["library_b"])))
 
     def libraries(self, robot: str | None = None) -> list[str]:
-        """Every library of the CSVs (of one robot), in order of first appearance."""
-        names = []
+        """Every library of the CSVs (of one robot), in order of first appearance (with those conformance
+        ran alone, which wrote no pair)."""
+        names = [] if robot is None else self.conformance_libraries(robot)
         for table in self.tables:
             part = table if robot is None else table[table["robot"] == robot]
             if "library" in part:

@@ -270,6 +270,6 @@ def summary_markdown(results: Results, robot: str, heading: str = "###", title: 
     if skipped:
         reason = ", ".join(dict.fromkeys(str(v) for g in skipped for c in COLUMNS if c.group == g
                                          for v in full[c.title]))
-        lines += [f"Not in this table: {', '.join(skipped)} ({reason} for {robot}).", ""]
+        lines += [f"Not in this table: {', '.join(skipped)} ({reason or 'no rows'} for {robot}).", ""]
     note = ik_note(results, robot)
     return "\n".join(lines + ([note, ""] if note else []))
