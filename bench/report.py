@@ -248,9 +248,11 @@ def ik_section(results: Results, robot: str, colors: dict, messages: pd.DataFram
     lines = [f"### {robot}: inverse kinematics", ""]
     if mine is None:
         return "\n".join(lines + [why])
+    said = ("'library says': the library's own messages on the failed solves" if results.runs is not None
+            else "the libraries' own messages are in the per-solve table (ik_runs.csv or ik_runs.csv.gz), "
+                 "which this folder does not hold")
     lines += ["Definitions and settings: *How the IK numbers are made* below. Times: µs per solve. 'failures': "
-              "the suite's verdict per kind (% of solves); 'library says': the library's own messages on the "
-              "failed solves.", ""]
+              f"the suite's verdict per kind (% of solves); {said}.", ""]
     not_run = mine[(mine["status"] != STATUS_OK) & (mine["workload"] == "")]
     if not not_run.empty:
         lines += ["Not run: " + "; ".join(f"{r.library}: {short_status(r.status, 200)}"
@@ -262,7 +264,8 @@ def ik_section(results: Results, robot: str, colors: dict, messages: pd.DataFram
             where = messages[(messages["robot"] == robot) & (messages["profile"] == profile)
                              & (messages["workload"] == workload)]
             lines += [f"#### {robot}, {profile} tolerances, {workload} targets", "",
-                      markdown(_ik_table(group, where, rotation).reset_index(), index=False), ""]
+                      markdown(_ik_table(group, where if results.runs is not None else None, rotation)
+                               .reset_index(), index=False), ""]
         lines += _figure(results.out, f"ik_success_vs_time_{robot}_{profile}.png",
                          plots.ik_success_vs_time(summary, robot, profile, colors),
                          f"{robot}: IK success vs time, {profile} tolerances",
@@ -277,7 +280,8 @@ def ik_section(results: Results, robot: str, colors: dict, messages: pd.DataFram
     return "\n".join(lines)
 
 
-def _ik_table(group: pd.DataFrame, messages: pd.DataFrame, rotation: str | None) -> pd.DataFrame:
+def _ik_table(group: pd.DataFrame, messages: pd.DataFrame | None, rotation: str | None) -> pd.DataFrame:
+    """One workload's IK table: IK_COLUMNS, the failure kinds, and (with messages) the library's messages."""
     wide = group.pivot_table(index=["library", "method", "start_policy"], columns="metric", values="value",
                              aggfunc="first", sort=False)
     table = pd.DataFrame(index=wide.index)
@@ -288,10 +292,11 @@ def _ik_table(group: pd.DataFrame, messages: pd.DataFrame, rotation: str | None)
     kinds = [m for m in wide.columns if m.startswith(FAILURE_PREFIX)]
     table["failures"] = [", ".join(f"{m.removeprefix(FAILURE_PREFIX)} {row[m]:.1f} %" for m in kinds
                                    if np.isfinite(row[m]) and row[m] > 0) for _, row in wide.iterrows()]
-    table["library says"] = [
-        _top_messages(messages[(messages["library"] == lib) & (messages["method"] == method)
-                               & (messages["start_policy"] == start)], limit=1)
-        for lib, method, start in wide.index]
+    if messages is not None:
+        table["library says"] = [
+            _top_messages(messages[(messages["library"] == lib) & (messages["method"] == method)
+                                   & (messages["start_policy"] == start)], limit=1)
+            for lib, method, start in wide.index]
     return table
 
 
@@ -382,22 +387,29 @@ def derived_issues(results: Results, messages: pd.DataFrame, position_tol: float
 
 
 def _failure_issues(results: Results, messages: pd.DataFrame) -> list[tuple[str, str]]:
-    """Per robot/library/method: the share of failed solves on reachable + near-singular targets, by the
-    suite's failure kind, with the library's most frequent messages."""
-    runs = results.runs
-    if runs is None or runs.empty:
+    """Per robot/library/method: the failed solves on reachable + near-singular targets (every start and
+    profile) counted by the suite's failure kind (ik_summary's failure_<kind> × n_solves), with the
+    library's most frequent messages (from the per-solve table, when the folder has it)."""
+    summary = results.summary
+    judged = summary[(summary["status"] == STATUS_OK) & ((summary["workload"] == "reachable")
+                                                          | is_near_singular(summary["workload"]))]
+    keys = ["robot", "library", "method", "workload", "start_policy", "setting"]
+    wide = judged.pivot_table(index=keys, columns="metric", values="value", aggfunc="first", sort=False)
+    if wide.empty or "n_solves" not in wide:
         return []
-    judged = runs[(runs["workload"] == "reachable") | is_near_singular(runs["workload"])]
+    kinds = [m for m in wide.columns if m.startswith(FAILURE_PREFIX)]
+    counts = wide[kinds].mul(wide["n_solves"], axis=0).div(100).round().fillna(0)
     issues = []
-    for (robot, library, method), group in judged.groupby(["robot", "library", "method"], sort=False):
-        failed = group[~group["success"].astype(bool)]
-        if failed.empty:
+    for (robot, library, method), group in counts.groupby(level=[0, 1, 2], sort=False):
+        total = int(wide.loc[group.index, "n_solves"].sum())
+        by_kind = {k.removeprefix(FAILURE_PREFIX): int(n) for k, n in group.sum().items() if n > 0}
+        failed = sum(by_kind.values())
+        if not failed:
             continue
-        kinds = failed["failure_kind"].fillna("").replace("", "unknown").value_counts()
         said = messages[(messages["robot"] == robot) & (messages["library"] == library)
                         & (messages["method"] == method) & (messages["workload"] != UNREACHABLE)]
-        text = (f"{robot}: {len(failed)} of {len(group)} reachable/near-singular solves fail "
-                f"({100 * len(failed) / len(group):.1f} %): " + ", ".join(f"{k} {n}" for k, n in kinds.items()))
+        text = (f"{robot}: {failed} of {total} reachable/near-singular solves fail ({100 * failed / total:.1f} %): "
+                + ", ".join(f"{k} {n}" for k, n in sorted(by_kind.items(), key=lambda kv: -kv[1])))
         top = _top_messages(said)
         issues.append((f"{library}/{method}", text + (f"; the library says {top}." if top else ".")))
     return issues

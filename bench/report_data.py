@@ -73,7 +73,6 @@ class Results:
     summary: pd.DataFrame | None = None
     runs: pd.DataFrame | None = None
     metas: dict[str, dict] = field(default_factory=dict)  # file name -> metadata
-    cache: dict = field(default_factory=dict, repr=False)  # values derived once per report (report_summary)
 
     def meta(self, name: str) -> dict:
         return self.metas.get(name, {})

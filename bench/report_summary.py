@@ -6,9 +6,9 @@ value is set in bold: the lowest deviation, time and limit-violation rate, the
 highest success rate. The IK columns are each library's best method on the
 reachable targets (highest success, then lowest median time) from the first
 start policy, at the `default` tolerances when the robot ran them; its
-near-singular numbers pool every near-singular family, its limit violations
-pool the reachable and near-singular targets (both from the per-solve table,
-through the protocol's own summarize_runs).
+near-singular numbers are those of its hardest near-singular family (lowest
+success, then slowest), its limit violations those of its worst reachable or
+near-singular workload: every number is a cell of ik_summary.csv's tables.
 """
 
 from __future__ import annotations
@@ -18,9 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .ik_protocol import IKProtocolSettings, summarize_runs
-from .report_data import (MISSING, UNREACHABLE, Results, conformance_baseline, fmt_pct, fmt_sci, fmt_us,
-                          ik_profile, is_near_singular, markdown, position_only, robot_line, short_status)
+from .report_data import (MISSING, NEAR_SINGULAR, UNREACHABLE, Results, conformance_baseline, fmt_pct, fmt_sci,
+                          fmt_us, ik_profile, is_near_singular, markdown, position_only, robot_line, short_status)
 from .results import STATUS_OK
 from .workloads import START_POLICIES
 
@@ -43,7 +42,7 @@ COLUMNS = (
     Column("IK method", "", "IK"),
     Column("reach. success [%] ↑", "higher", "IK"),
     Column("reach. median [µs] ↓", "lower", "IK"),
-    Column("near-sing. success [%] ↑", "higher", "IK"),
+    Column("near-sing. success [%] ↑", "higher", "IK"),  # hardest family
     Column("near-sing. median [µs] ↓", "lower", "IK"),
     Column("limits violated [%] ↓", "lower", "IK"),
 )
@@ -55,9 +54,9 @@ LEGEND = {  # column group -> its part of the legend line ("" always)
     "timing": "*µs/call*: median of one call (FK of both soles, Jacobian of the left sole). *µs/config*: median "
               "batched call time / N at N = {n}.",
     "IK": "IK: *method* = the library's best on reachable targets ({start} start, {profile} tolerances); "
-          "*success* = % of targets the independent check passes; *median* = µs per solve; *near-sing.* = every "
-          "near-singular family pooled; *limits violated* = % of answers outside the joint limits (reachable "
-          "and near-singular).",
+          "*success* = % of targets the independent check passes; *median* = µs per solve; *near-sing.* = the "
+          "method's hardest near-singular family (named); *limits violated* = % of answers outside the joint "
+          "limits on its worst reachable or near-singular workload.",
 }
 NOT_RUN = "not run"
 BASELINE = "baseline"
@@ -136,46 +135,34 @@ def timing_cells(results: Results, robot: str, library: str) -> list:
 # -- IK ------------------------------------------------------------------------------------
 
 
-@dataclass
+@dataclass(frozen=True)
 class IKChoice:
-    """Which rows of the IK tables the summary reports for one robot."""
+    """Which rows of ik_summary.csv the summary reports for one robot."""
 
     profile: str | None
     start: str | None
-    pooled: pd.DataFrame | None  # summarize_runs of the pooled workloads ("near_singular", "pooled")
 
 
 def ik_choice(results: Results, robot: str) -> IKChoice:
-    """The profile and start the summary reports for robot, and its pooled workloads (computed once)."""
-    key = ("ik_choice", robot)
-    if key not in results.cache:
-        results.cache[key] = _ik_choice(results, robot)
-    return results.cache[key]
-
-
-def _ik_choice(results: Results, robot: str) -> IKChoice:
+    """The tolerance profile ('default' when run) and the start policy (the first of START_POLICIES that
+    ran) the summary reports for robot."""
     summary = results.summary
     if summary is None:
-        return IKChoice(None, None, None)
+        return IKChoice(None, None)
     profile = ik_profile(summary, robot)
     ran = summary[(summary["robot"] == robot) & (summary["setting"] == profile) & (summary["workload"] != "")]
     starts = list(dict.fromkeys(ran["start_policy"]))
-    start = next((s for s in START_POLICIES if s in starts), starts[0] if starts else None)
-    pooled = None
-    if results.runs is not None and profile is not None:
-        runs = results.runs
-        runs = runs[(runs["robot"] == robot) & (runs["profile"] == profile) & (runs["start_policy"] == start)]
-        near = runs[is_near_singular(runs["workload"])].assign(workload="near_singular")
-        both = runs[(runs["workload"] != UNREACHABLE)].assign(workload="pooled")
-        settings = results.meta("ik_summary.csv").get("ik_settings", {})
-        protocol = IKProtocolSettings(**{k: settings[k] for k in ("joint_limit_tol", "sgm_shift_s") if k in settings})
-        pooled = summarize_runs(pd.concat([near, both], ignore_index=True), protocol)
-    return IKChoice(profile, start, pooled)
+    return IKChoice(profile, next((s for s in START_POLICIES if s in starts), starts[0] if starts else None))
 
 
 def _metric(frame: pd.DataFrame, metric: str) -> float:
     row = frame[(frame["metric"] == metric) & (frame["status"] == STATUS_OK)]
     return float(row["value"].iloc[0]) if len(row) else float("nan")
+
+
+def _rank(success: float, median: float) -> tuple[float, float]:
+    """Sort key: higher success first, then lower median time (NaN last)."""
+    return -np.nan_to_num(success, nan=-1.0), np.nan_to_num(median, nan=np.inf)
 
 
 def ik_cells(results: Results, robot: str, library: str, choice: IKChoice) -> list:
@@ -186,27 +173,29 @@ def ik_cells(results: Results, robot: str, library: str, choice: IKChoice) -> li
     if mine.empty:
         return [cell(NOT_RUN)] * 6
     failed = mine[(mine["workload"] == "") & (mine["status"] != STATUS_OK)]
-    reach = mine[(mine["workload"] == "reachable") & (mine["setting"] == choice.profile)
-                 & (mine["start_policy"] == choice.start)]
+    chosen = mine[(mine["setting"] == choice.profile) & (mine["start_policy"] == choice.start)]
+    reach = chosen[chosen["workload"] == "reachable"]
     if reach.empty:
         why = short_status(failed["status"].iloc[0]) if len(failed) else NOT_RUN
         return [cell(why)] * 6
     scores = {method: (_metric(group, "success_rate"), _metric(group, "time_median"))
               for method, group in reach.groupby("method", sort=False)}
-    method = min(scores, key=lambda m: (-np.nan_to_num(scores[m][0], nan=-1.0), np.nan_to_num(scores[m][1], nan=np.inf)))
+    method = min(scores, key=lambda m: _rank(*scores[m]))
     success, median = scores[method]
     cells = [cell(method), cell(fmt_pct(success), success), cell(fmt_us(median), median)]
-    if choice.pooled is None:
-        return cells + [cell("needs ik_runs.csv")] * 3
-    mine_pooled = choice.pooled[(choice.pooled["library"] == library) & (choice.pooled["method"] == method)]
-    near = mine_pooled[mine_pooled["workload"] == "near_singular"]
-    if near.empty:
-        cells += [cell(NOT_RUN)] * 2
+    own = chosen[chosen["method"] == method]
+    near = {workload: (_metric(group, "success_rate"), _metric(group, "time_median"))
+            for workload, group in own[is_near_singular(own["workload"])].groupby("workload", sort=False)}
+    if near:  # the hardest family: lowest success, then slowest
+        family = max(near, key=lambda w: _rank(*near[w]))
+        near_success, near_median = near[family]
+        label = family.removeprefix(NEAR_SINGULAR).strip("_") or family
+        cells += [cell(f"{fmt_pct(near_success)} ({label})", near_success), cell(fmt_us(near_median), near_median)]
     else:
-        near_success, near_median = _metric(near, "success_rate"), _metric(near, "time_median")
-        cells += [cell(fmt_pct(near_success), near_success), cell(fmt_us(near_median), near_median)]
-    violations = _metric(mine_pooled[mine_pooled["workload"] == "pooled"], "limit_violation_rate")
-    return cells + [cell(fmt_pct(violations), violations)]
+        cells += [cell(NOT_RUN)] * 2
+    judged = own[own["workload"] != UNREACHABLE]
+    violations = [v for _, g in judged.groupby("workload") if np.isfinite(v := _metric(g, "limit_violation_rate"))]
+    return cells + [cell(fmt_pct(max(violations)), max(violations)) if violations else cell("no data")]
 
 
 # -- the table -----------------------------------------------------------------------------

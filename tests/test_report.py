@@ -218,7 +218,8 @@ def _runs(robot: str) -> list[dict]:
             for workload in WORKLOADS:
                 for start in ("nominal", "random"):
                     for i in range(N_TARGETS):
-                        ok = workload != "unreachable" and i >= fail_share * N_TARGETS
+                        harder = 0.25 if workload == "near_singular_aligned" else 0.0  # the hardest family
+                        ok = workload != "unreachable" and i >= (fail_share + harder) * N_TARGETS
                         rows.append({c: float("nan") for c in RUN_COLUMNS} | {
                             "library": lib, "library_version": "1", "robot": robot, "method": method,
                             "workload": workload, "start_policy": start, "profile": "default", "target_index": i,
@@ -280,7 +281,9 @@ def test_summary_cells_and_best_marking(synthetic):
                                                      "error: RuntimeError: boom"]
     assert _column(table, "IK method").tolist()[:3] == ["closed", "lm", "qp"]  # ref: its best method
     assert _column(table, "reach. success").tolist()[:3] == ["**100.0**", "75.0", "25.0"]
-    assert _column(table, "near-sing. success").tolist()[:3] == ["**100.0**", "75.0", "25.0"]
+    assert _column(table, "near-sing. success").tolist()[:3] == ["**75.0 (aligned)**", "50.0 (aligned)",
+                                                                 "0.0 (aligned)"]
+    assert _column(table, "limits violated").tolist()[:3] == ["**0.0**"] * 3
     assert _column(table, "reach. success")["absent_lib"] == "not installed: absentdist"
     assert _column(table, "reach. success")["broken_lib"] == "error: RuntimeError: boom"
 
@@ -304,9 +307,23 @@ def test_failure_kinds_and_library_messages_are_issues(synthetic):
     """The issues section counts each library's failures by kind with its own messages, and renders the TOML."""
     text = (synthetic / "REPORT.md").read_text()
     issues = text[text.index("## Known library issues"):]
-    assert ("**slow_lib/qp**: walker6: 36 of 48 reachable/near-singular solves fail (75.0 %): accuracy 36; "
-            "the library says 'max_iter 100 reached' ×36.") in issues  # messages differing in numbers group
+    assert ("**slow_lib/qp**: walker6: 40 of 48 reachable/near-singular solves fail (83.3 %): accuracy 40; "
+            "the library says 'max_iter 100 reached' ×40.") in issues  # messages differing in numbers group
     assert "bench/adapters/known_issues.toml" in issues and report.known_issues()[0][0] in issues
+
+
+def test_report_without_per_solve_table(synthetic, tmp_path):
+    """Without ik_runs.csv the summary still has every IK number, and the IK section says where messages are."""
+    import shutil
+
+    out = tmp_path / "no_runs"
+    shutil.copytree(synthetic, out, ignore=shutil.ignore_patterns("ik_runs.*"))
+    table = summary_table(load_results(out), "walker6")
+    assert _column(table, "near-sing. success").tolist()[:3] == ["**75.0 (aligned)**", "50.0 (aligned)",
+                                                                 "0.0 (aligned)"]
+    text = report.build_report(out)
+    assert "which this folder does not hold" in text and "library says" not in text
+    assert "**slow_lib/qp**: walker6: 40 of 48 reachable/near-singular solves fail (83.3 %): accuracy 40." in text
 
 
 def test_plots_are_written_for_every_robot(synthetic):
