@@ -63,7 +63,8 @@ def header(results: Results) -> str:
     lines += [f"Run: profile {meta.get('profile', MISSING)}, {meta.get('utc_date', MISSING)}, "
               f"{meta.get('cpu', MISSING)} ({meta.get('cpu_count', MISSING)} cores), commit "
               f"{str(meta.get('git_commit', MISSING))[:12]} (details: *Machine and versions* at the end).", "",
-              f"Robots: {', '.join(results.robots()) or MISSING}. Libraries: {', '.join(results.libraries()) or MISSING}.",
+              f"Robots: {', '.join(results.robots()) or MISSING}. "
+              f"Libraries: {', '.join(results.libraries()) or MISSING}.",
               ""]
     return "\n".join(lines)
 
@@ -155,11 +156,17 @@ def timing_section(results: Results, robot: str, colors: dict) -> str:
         lines += ["Batched [µs per configuration]:", "",
                   markdown(batch.pivot_table(index="library", columns="case", values="cell", aggfunc="first",
                                              sort=False)), ""]
-    lines += _figure(results.out, f"timing_batch_{robot}.png", plots.timing_vs_batch(timing, robot, colors),
+    lines += _figure(results.out, plot_name("timing_batch", robot), plots.timing_vs_batch(timing, robot, colors),
                      f"{robot}: time per configuration vs batch size",
                      "Time per configuration against batch size N (both axes logarithmic; lower is better; "
                      "dashed: the adapter loops in Python).")
     return "\n".join(lines)
+
+
+def plot_name(*parts: str) -> str:
+    """A PNG file name from a plot's parts (robot names are free text: anything but letters, digits,
+    '-' and '.' becomes '_', so the markdown link and the file system both take it)."""
+    return re.sub(r"[^A-Za-z0-9.-]+", "_", "_".join(parts)) + ".png"
 
 
 def _figure(out: Path, name: str, png: bytes | None, alt: str, caption: str) -> list[str]:
@@ -266,13 +273,13 @@ def ik_section(results: Results, robot: str, colors: dict, messages: pd.DataFram
             lines += [f"#### {robot}, {profile} tolerances, {workload} targets", "",
                       markdown(_ik_table(group, where if results.runs is not None else None, rotation)
                                .reset_index(), index=False), ""]
-        lines += _figure(results.out, f"ik_success_vs_time_{robot}_{profile}.png",
+        lines += _figure(results.out, plot_name("ik_success_vs_time", robot, profile),
                          plots.ik_success_vs_time(summary, robot, profile, colors),
                          f"{robot}: IK success vs time, {profile} tolerances",
                          "IK success against median time per solve, one panel per workload family, each library's "
                          "best method there (filled: nominal start; hollow: random start). **Up-left is better**: "
                          "more targets solved in less time.")
-        lines += _figure(results.out, f"ik_methods_{robot}_{profile}.png",
+        lines += _figure(results.out, plot_name("ik_methods", robot, profile),
                          plots.ik_methods(summary, robot, profile, colors),
                          f"{robot}: every IK method, {profile} tolerances",
                          "Every method, one panel per library (colour: method; marker: workload family; filled: "
@@ -381,7 +388,8 @@ def derived_issues(results: Results, messages: pd.DataFrame, position_tol: float
     if timing is not None:
         broken = timing[timing["status"].str.startswith("error")]
         for row in broken.drop_duplicates(["library", "robot", "operation"]).itertuples():
-            issues.append((row.library, f"{row.robot}: timing of {row.operation} failed: {short_status(row.status, 200)}"))
+            issues.append((row.library, f"{row.robot}: timing of {row.operation} failed: "
+                                        f"{short_status(row.status, 200)}"))
     order = {name: i for i, name in enumerate(results.libraries())}  # one library's issues together
     return sorted(issues, key=lambda issue: order.get(issue[0].split("/")[0], len(order)))
 

@@ -85,6 +85,12 @@ def test_report_without_results_says_what_to_run(tmp_path):
     assert "No results yet" in text and "`python -m bench timing`" in text
 
 
+def test_plot_names_of_free_text_robots():
+    """Robot names from user files become safe PNG names (same name for the same robot)."""
+    assert report.plot_name("timing_batch", "op3") == "timing_batch_op3.png"
+    assert report.plot_name("ik_methods", "my robot (v2)", "default") == "ik_methods_my_robot_v2_default.png"
+
+
 def test_fmt_time():
     """Times get a readable unit and 3 significant digits."""
     assert report.fmt_time(1.234e-7) == "123 ns"
@@ -272,7 +278,8 @@ def test_summary_cells_and_best_marking(synthetic):
     table = summary_table(load_results(synthetic), "walker6")
     assert list(table.index) == ["ref", "quick_lib", "slow_lib", "absent_lib", "broken_lib"]
     assert _column(table, "FK dev.")["ref"] == "baseline"
-    assert _column(table, "FK dev.")["quick_lib"] == "**1.0e-16**" and _column(table, "FK dev.")["slow_lib"] == "3.0e-09"
+    assert _column(table, "FK dev.")["quick_lib"] == "**1.0e-16**"
+    assert _column(table, "FK dev.")["slow_lib"] == "3.0e-09"
     assert _column(table, "FK dev.")["absent_lib"] == "not installed: absentdist"
     assert _column(table, "FK dev.")["broken_lib"] == "failed: RuntimeError: boom"
     assert _column(table, "FK [µs/call]").tolist() == ["100", "**2**", "20", "not installed: absentdist",
@@ -300,7 +307,8 @@ def test_every_robot_gets_a_section_and_position_only_is_said(synthetic):
     assert "left leg 3 joints" in leg3 and "**positions only**" in leg3 and "| position only" in leg3
     walker = text[text.index("## Robot: walker6"):text.index("## Robot: leg3")]
     assert "full 6-D sole poses" in walker and "position only" not in walker
-    assert "↓ lower is better, ↑ higher is better" in text and "µs per call" in text and "µs per configuration" in text
+    assert "↓ lower is better, ↑ higher is better" in text
+    assert "µs per call" in text and "µs per configuration" in text
 
 
 def test_failure_kinds_and_library_messages_are_issues(synthetic):
