@@ -414,8 +414,9 @@ def main(argv=None) -> int:
         print(f"python -m bench {args.command}: error: {exc}", file=sys.stderr)
         return 2
     steps = STEPS if args.command == "run" else [s for s in STEPS if s.name == args.command]
-    print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, libraries {', '.join(ctx.libraries)}, "
-          f"seed {ctx.seed}, out {ctx.out}", file=ctx.progress_stream)
+    if args.command != "report":  # the report names the robots its CSVs hold
+        print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, libraries {', '.join(ctx.libraries)}, "
+              f"seed {ctx.seed}, out {ctx.out}", file=ctx.progress_stream)
     try:
         return run_steps(ctx, steps)
     except KeyboardInterrupt:

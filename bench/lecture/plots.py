@@ -20,7 +20,9 @@ from .singular_postures import FAMILIES, MEASURE_COLUMNS  # noqa: E402
 
 REFERENCE_STYLE = {"newton": ("tab:red", "-"), "lm": ("tab:blue", "-"), "dls": ("tab:green", "-"),
                    "analytic": ("black", ":")}
-PEER_COLORS = ("tab:purple", "tab:orange", "tab:brown", "tab:olive", "tab:cyan")
+# Peers: tab10 without the reference's red, blue and green, then tab20's light shades (12 before a repeat).
+PEER_COLORS = ("tab:purple", "tab:orange", "tab:brown", "tab:olive", "tab:cyan", "tab:pink", "tab:gray",
+               "#aec7e8", "#ffbb78", "#98df8a", "#ff9896", "#c5b0d5")
 PANEL_TITLES = ("hip pitch", "knee", "ankle pitch")
 
 
@@ -63,12 +65,13 @@ def newton_vs_lm_figure(frame: pd.DataFrame) -> bytes | None:
             ax.grid(alpha=0.3)
     axes[0][0].set_ylabel("angle about +y [deg]")
     axes[1][0].set_ylabel("angle [deg], clipped to ±200°")
-    axes[0][0].legend(fontsize=8)
-    axes[1][2].legend(fontsize=7, loc="best")
     fig.suptitle(f"Newton vs Levenberg-Marquardt through the straight-knee singularity — {robot}\n"
                  f"{ran['sweep'].iloc[0]}; 10 iterations per target, warm start; grey: last reachable target",
                  fontsize=10)
     fig.tight_layout()
+    handles, labels = axes[1][0].get_legend_handles_labels()  # every line once, below the panels
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(4, len(labels)),
+               fontsize=8, frameon=False)
     return figure_png(fig)
 
 
@@ -103,6 +106,7 @@ def singularity_measures_figure(frame: pd.DataFrame) -> bytes:
             twin.set_ylabel(f"rank (dashed; {rank_at} at the singular posture)")
             ax.set_xlabel(f"distance to the singular posture [rad] ({g['swept_joint'].iloc[0]}, "
                           f"{g['jacobian'].iloc[0]} Jacobian)")
+            ax.set_ylabel("measure (log scale; → 0 at the singularity)")
             ax.grid(alpha=0.3, which="both")
             if not any(a.get_legend() for a in axes.flat):
                 ax.legend(fontsize=7, loc="lower right")
