@@ -52,6 +52,9 @@ class Profile:
     # robots whose IK workloads are smaller than the profile's: (robot, reachable, near-singular, unreachable)
     ik_smaller: tuple[tuple[str, int, int, int], ...] = ()
     ik_runs_file: str = "ik_runs.csv"  # the full profile's per-solve table is gzip-compressed (~10x)
+    fast_configs: int = 10_000  # fast_targets: N configurations and reachable targets
+    fast_repeats: int = 15  # fast_targets: rounds of each paired timing
+    fast_peer_targets: int = 500  # fast_targets: targets the slow peers' IK solves one by one
 
     @property
     def quick(self) -> bool:
@@ -93,6 +96,7 @@ PROFILES = {
         timing_min_rounds=5,
         timing_max_rounds=10_000,
         ik_runs_file="ik_runs.csv.gz",
+        fast_peer_targets=10_000,
         # the textbook biped "where cheap": at the quick sizes (its recursive reference
         # solvers, ~10 ms per solve, would otherwise add about an hour)
         ik_smaller=(("textbook_biped", 1000, 50, 50),),

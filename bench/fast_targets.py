@@ -1,689 +1,901 @@
-"""The fast-path targets, measured side by side in one process: results/fast_targets.csv.
+"""The fast-path targets, measured side by side per robot: results/fast_targets.csv (+ .md).
 
-    from bench.fast_targets import evaluate_fast_targets
-    frame = evaluate_fast_targets("results", quick=False)
+    from bench.fast_targets import FastSizes, evaluate_fast_targets
+    frame = evaluate_fast_targets("results", ["op3"], ["reference_fast_numba", "pinocchio"], FastSizes())
 
-Every target of the issue "Fast paths: the reference implementation ahead of every
-peer on the OP3 legs" is a row: the fast path's value, the peer's value measured in
-the same run, their ratio, the threshold and whether it is reached. Informational
-rows (compile times, the lecture code's own speed, deviations from the recursive
-reference) have an empty `reached`. Nothing is dropped: a path or peer that cannot
-run here gives its row with NaN and the reason in `note`.
+What is compared with what, the needed value and its direction are data: one [[target]]
+of bench/fast_targets.toml per row of the table. Each target is measured on every robot of
+the run whose libraries (the fast path and its peer) are selected; a target whose library
+is not selected is left out (the step prints which). A target that cannot run on a robot
+keeps its row with the reason as status: "not installed: numba", "not applicable: <why>"
+(the closed form on a leg without Kajita's structure), "not supported: position-only leg"
+(the fast LM's stopping rule is the 6-D ‖e‖ < tol).
 
-Measurement (the same for every row):
-  * N = 10 000 configurations (workload random_configs) and 10 000 reachable sole
-    targets (workload reachable, alternating feet), at the suite's seed; quick only
-    shortens repeat counts and PlaCo's sample, never N.
-  * Each timed callable runs once to warm up, then `repeats` rounds in which the
-    fast path and its peer alternate (so drifts in machine load hit both), nothing
-    else running between their rounds (`paired`); the median round is reported.
-    Compile times are measured before, on their own rows.
-  * The batched FK writes 14 MB per call, far more than the cache holds: after
-    anything else has run (the peer's round), its output is cold and its time
-    depends on the memory traffic of the moment (the kernels prefetch the output
-    rows for writing, see kernels_numba). One more row measures it alternating with
-    every FK of the table (numpy, pytorch-kinematics, Pinocchio).
-  * One thread everywhere: no numba parallelism, torch.set_num_threads(1) during the
-    run (its previous value is in the metadata), and the numpy fast paths call no
-    multithreaded BLAS (einsum and LAPACK on 6×6 only).
-  * Batched FK is reported twice: every link's pose written out (the 14 MB above)
-    and the same computation with only the two sole poses written out.
-  * Outputs of batched calls go into preallocated arrays (like Pinocchio's Data);
-    single calls write into a buffer, which Pinocchio's computeFrameJacobian does not
-    (it returns a new array): both are in the notes.
-  * Peers are called as their users would: a Python loop of
-    pin.framesForwardKinematics / pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED);
-    chain.forward_kinematics(th) of pytorch-kinematics on one float64 batch tensor;
-    PlaCo's KinematicsSolver frame task iterated with solve(True) + update_kinematics
-    until the pose is within 1e-10 or 100 steps (bench/adapters/placo_adapter.py).
+fast_targets.csv is in the long schema of bench/results.py. A target `<id>` writes, keyed
+by robot, the rows `<id>:value` (library: the fast path), `<id>:peer_value` (library: the
+peer), `<id>:ratio` (value / peer value), `<id>:needed` (the threshold; its note is the
+direction) and `<id>:reached` (1 or 0). A target of scope "legs_only" on a robot with more
+than its legs (a whole humanoid) has no needed/reached rows: it is informational there.
+Other rows (plain metrics) are informational: compile times, the write bandwidth, bytes per
+configuration, success rates of the peers, the Toolbox's variants.
+
+Measurement (bench/timing/paired.py, the garbage collector off):
+  * N = FastSizes.configs random configurations and as many reachable sole targets
+    (alternating feet), at the run's seed; the peers' single solves on a sample of
+    FastSizes.peer_targets of those targets.
+  * A fast path and its peer alternate, round after round, nothing else between them
+    (`interleaved`); the median round is reported. Single-target latencies alternate
+    per target (`alternating_calls`).
+  * One thread everywhere: no numba parallelism, torch.set_num_threads(1) (bench/threads.py).
+  * Batched outputs go into preallocated arrays (like Pinocchio's Data). Writing every
+    link's pose costs L × 12 doubles per configuration; beside those rows the step
+    measures this machine's write bandwidth (numpy filling a buffer of the same size),
+    the bound it sets on that output.
+  * Peers as their users call them: a Python loop of pin.framesForwardKinematics (every
+    frame) or pin.forwardKinematics + pin.updateFramePlacement (the soles) and
+    pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED); chain.forward_kinematics(th) of
+    pytorch-kinematics on one float64 batch tensor (frame_indices for the soles); PlaCo's
+    and the Robotics Toolbox's IK through their adapters' ik(), one target per call,
+    judged by the suite's independent check (bench.ik_protocol.judge) at the LM's tolerance.
+  * numba's first-call compile times are measured in a fresh process (compiled once per
+    process, never inside a timing).
 """
 
 from __future__ import annotations
 
 import sys
 import time
-from dataclasses import dataclass
+import tomllib
+from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
+from .results import STATUS_OK, summary_frame, summary_row
 from .threads import single_thread
+from .timing.paired import alternating_calls, interleaved
 
-COLUMNS = ("target", "path", "metric", "reference_value", "peer", "peer_value", "ratio",
-           "comparison", "threshold", "reached", "unit", "note", "machine")
-ROBOT = "op3"
-N = 10_000
-FRAME = "l_leg_end"  # the sole frame of the Jacobian targets
+TARGETS_FILE = Path(__file__).with_name("fast_targets.toml")
+NUMBA, NUMPY = "reference_fast_numba", "reference_fast_numpy"
+PARTS = ("value", "peer_value", "ratio", "needed", "reached")
+DIRECTIONS = ("<=", ">=")
+LM_TOL = 1e-10  # m and rad: IKSettings' default, the suite's stopping rule for the LM targets
+NOT_SELECTED = "not run: library not selected"
 
 
+# -- the targets table ---------------------------------------------------------------------------
 @dataclass(frozen=True)
-class Budget:
-    """Repeat counts of one profile (N never changes)."""
+class Target:
+    """One [[target]] of fast_targets.toml (see its header for the fields)."""
 
-    repeats: int  # rounds of every batched timing
-    single_calls: int  # calls per round of a single-call timing
-    lm_repeats: int  # rounds of the batched LM
-    placo_targets: int  # targets PlaCo solves (its median full-solve time)
-    latency_targets: int  # single-target LM solves for the latency rows
-    check_configs: int  # configurations compared with the recursive reference
+    id: str
+    measure: str
+    path: str
+    peer: str
+    compare: str
+    direction: str
+    needed: float
+    unit: str
+    what: str
+    scope: str = "all"
+    options: dict = field(default_factory=dict)
 
-
-FULL = Budget(repeats=15, single_calls=N, lm_repeats=5, placo_targets=N, latency_targets=500, check_configs=500)
-QUICK = Budget(repeats=5, single_calls=N, lm_repeats=2, placo_targets=500, latency_targets=100, check_configs=100)
-
-
-# -- timing ---------------------------------------------------------------------------------
-def interleaved(callables: dict, repeats: int) -> dict[str, float]:
-    """Median seconds per call of each callable: one warm-up each, then `repeats`
-    rounds in which they alternate."""
-    for f in callables.values():
-        f()
-    times = {name: [] for name in callables}
-    for _ in range(repeats):
-        for name, f in callables.items():
-            t0 = time.perf_counter()
-            f()
-            times[name].append(time.perf_counter() - t0)
-    return {name: float(np.median(t)) for name, t in times.items()}
+    @property
+    def libraries(self) -> tuple[str, ...]:
+        return (self.path, self.peer) if self.peer else (self.path,)
 
 
-def paired(fast: dict, peers: dict, repeats: int) -> dict[tuple[str, str], tuple[float, float]]:
-    """{(fast path, peer): (its median seconds, the peer's)}, each pair measured by
-    `interleaved` on its own: the two alternate and nothing else runs between them."""
-    return {(f, p): tuple(interleaved({f: fast[f], p: peers[p]}, repeats).values()) for f in fast for p in peers}
+def load_targets(path: Path = TARGETS_FILE) -> tuple[list[Target], dict]:
+    """The targets of a thresholds file and its other tables ({"rtb": {...}}); ValueError naming
+    the file, target and field of a malformed entry."""
+    with Path(path).open("rb") as handle:
+        data = tomllib.load(handle)
+    targets, seen = [], set()
+    for n, entry in enumerate(data.pop("target", [])):
+        where = f"{path}: target {entry.get('id', n)!r}"
+        unknown = set(entry) - set(Target.__dataclass_fields__)
+        if unknown:
+            raise ValueError(f"{where}: unknown field(s) {sorted(unknown)}")
+        try:
+            target = Target(**entry)
+        except TypeError as exc:
+            raise ValueError(f"{where}: {exc}") from None
+        problems = [f"measure {target.measure!r} is not one of {sorted(MEASURES)}"] * (target.measure not in MEASURES)
+        problems += [f"direction {target.direction!r} is not one of {DIRECTIONS}"] * (target.direction not in DIRECTIONS)
+        problems += [f"compare {target.compare!r} is not 'ratio' or 'value'"] * (target.compare not in ("ratio", "value"))
+        problems += ["compare 'ratio' needs a peer"] * (target.compare == "ratio" and not target.peer)
+        problems += [f"scope {target.scope!r} is not 'all' or 'legs_only'"] * (target.scope not in ("all", "legs_only"))
+        problems += [f"id {target.id!r} is repeated"] * (target.id in seen)
+        problems += ["needed must be a number"] * (not isinstance(target.needed, (int, float)))
+        if problems:
+            raise ValueError(f"{where}: " + "; ".join(problems))
+        seen.add(target.id)
+        targets.append(target)
+    return targets, data
 
 
-# -- rows -----------------------------------------------------------------------------------
+def judge(target: Target, value: float, peer_value: float) -> tuple[float, bool]:
+    """(the compared number, reached): value / peer_value for a ratio target, else value,
+    against target.needed in target.direction. A NaN is never reached."""
+    if target.compare == "ratio":
+        compared = value / peer_value if peer_value else (np.inf if value else np.nan)
+    else:
+        compared = value
+    if not np.isfinite(compared) and not (np.isinf(compared) and target.direction == ">="):
+        return float(compared), False
+    return float(compared), bool(compared <= target.needed if target.direction == "<=" else compared >= target.needed)
+
+
+# -- sizes ------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class FastSizes:
+    """Sizes of one run of the step (from the run's Profile: fast_configs, fast_repeats,
+    fast_peer_targets)."""
+
+    configs: int = 10_000  # N: configurations and reachable targets
+    repeats: int = 15  # rounds of every batched timing (the LM: a third of them, at least 1)
+    peer_targets: int = 500  # targets each slow peer (PlaCo, the Toolbox) solves one by one
+    check_configs: int = 500  # configurations compared with the recursive reference
+    unreachable: int = 1000  # unreachable targets the closed form must flag
+
+    @classmethod
+    def from_profile(cls, profile) -> FastSizes:
+        return cls(configs=profile.fast_configs, repeats=profile.fast_repeats, peer_targets=profile.fast_peer_targets,
+                   check_configs=min(500, profile.fast_configs), unreachable=min(1000, profile.fast_configs))
+
+    @property
+    def lm_repeats(self) -> int:
+        return max(1, self.repeats // 3)
+
+
+# -- rows of one robot ------------------------------------------------------------------------------
+class Unavailable(Exception):
+    """A target cannot be measured on this robot; str() is the row's status."""
+
+
 class Rows(list):
-    """The table being built; `target(...)` for a target row, `info(...)` for the others."""
+    """The long-schema rows of the step: target rows (`target_rows`) and informational rows (`info`)."""
 
-    def __init__(self, machine: str):
-        super().__init__()
-        self.machine = machine
+    def info(self, library, robot, operation, metric, value, unit, *, status=STATUS_OK, **keys):
+        from .results import adapter_library_version
 
-    def target(self, target, path, metric, value, peer, peer_value, comparison, threshold, unit, note=""):
-        """A target row: against a peer (ratio = value / peer_value vs threshold), or, with
-        peer_value None, an absolute target (value vs threshold; ratio = value / threshold)."""
-        if peer_value is None:
-            measured, ratio = value, (value / threshold if threshold else np.nan)
-            peer_value = np.nan
-        else:
-            measured = ratio = value / peer_value if peer_value and np.isfinite(peer_value) else np.nan
-        reached = bool(np.isfinite(measured)) and bool(measured <= threshold if comparison == "<=" else measured >= threshold)
-        self._add(target, path, metric, value, peer, peer_value, ratio, comparison, threshold, reached, unit, note)
+        version = _version("numpy") if library == "numpy" else adapter_library_version(library)
+        self.append(summary_row(library=library, library_version=version, robot=robot, operation=operation,
+                                metric=metric, value=value, unit=unit, status=status, **keys))
 
-    def info(self, target, path, metric, value, unit, note="", peer="", peer_value=np.nan):
-        ratio = value / peer_value if np.isfinite(peer_value) and peer_value else np.nan
-        self._add(target, path, metric, value, peer, peer_value, ratio, "", np.nan, pd.NA, unit, note)
-
-    def missing(self, target, path, metric, peer, comparison, threshold, unit, reason):
-        self._add(target, path, metric, np.nan, peer, np.nan, np.nan, comparison, threshold, False, unit, reason)
-
-    def _add(self, *values):
-        self.append(dict(zip(COLUMNS, (*values, self.machine))))
-
-    def frame(self) -> pd.DataFrame:
-        frame = pd.DataFrame(list(self), columns=list(COLUMNS))
-        frame["reached"] = frame["reached"].astype("boolean")
-        return frame
-
-
-# -- the set-up shared by all targets ---------------------------------------------------------
-class Setup:
-    """Robot, layout, workloads and the peers' models, built once (not timed)."""
-
-    def __init__(self, seed: int, budget: Budget):
-        from bench.workloads import WorkloadSpec, generate, start_configurations
-        from reference_impl import fast, load_robot
-        from robots import get_robot_spec
-
-        self.spec = get_robot_spec(ROBOT)
-        self.robot = load_robot(self.spec.urdf)
-        self.layout = fast.compile_layout(self.robot)
-        self.budget, self.seed = budget, seed
-        self.Q = generate(WorkloadSpec("random_configs", ROBOT, N, seed)).q
-        self.reachable = generate(WorkloadSpec("reachable", ROBOT, N, seed))
-        self.unreachable = generate(WorkloadSpec("unreachable", ROBOT, 1000, seed))
-        self.q0 = start_configurations(ROBOT, "nominal", 1, seed)[0]
-        self.numba_reason = fast.numba_status()
-        self.nb = None if self.numba_reason else fast.numba_kernels()
-        self.fast = fast
-
-    def by_foot(self, workload):
-        """[(frame, side, row indices)] of a target workload (targets alternate feet)."""
-        frames = np.array(workload.frames)
-        return [(foot, side, np.flatnonzero(frames == foot)) for side, foot in self.spec.feet.items()]
+    def target_rows(self, target: Target, robot: str, measured: Measured | None, status: str = STATUS_OK,
+                    judged: bool = True) -> None:
+        """The rows of one target on one robot (only `<id>:value`, NaN, when status is not ok)."""
+        keys = dict(operation=target.measure, method=_method(target), setting=measured.setting if measured else "")
+        if measured is not None:
+            keys.update(workload=measured.workload, start_policy=measured.start_policy)
+        if status != STATUS_OK:
+            self.info(target.path, robot, metric=f"{target.id}:value", value=np.nan, unit=target.unit,
+                      status=status, note=target.what, **keys)
+            return
+        note = target.what + (f"; {measured.note}" if measured.note else "")
+        if not judged:
+            note += "; informational on this robot (more than its legs: the output is bound by memory writes)"
+        self.info(target.path, robot, metric=f"{target.id}:value", value=measured.value, unit=target.unit, note=note,
+                  **keys)
+        if target.peer:
+            self.info(target.peer, robot, metric=f"{target.id}:peer_value", value=measured.peer_value,
+                      unit=target.unit, note=measured.peer_note, **keys)
+        compared, reached = judge(target, measured.value, measured.peer_value)
+        if target.compare == "ratio":
+            self.info(target.path, robot, metric=f"{target.id}:ratio", value=compared, unit="ratio",
+                      note=f"{target.path} / {target.peer}", **keys)
+        if judged:
+            unit = "ratio" if target.compare == "ratio" else target.unit
+            self.info(target.path, robot, metric=f"{target.id}:needed", value=target.needed, unit=unit,
+                      note=target.direction, **keys)
+            self.info(target.path, robot, metric=f"{target.id}:reached", value=float(reached), unit="",
+                      note="1: reached, 0: not reached", **keys)
 
 
-def _peer(name: str, spec):
-    """A peer adapter, or the reason it cannot run."""
-    from bench.adapters.base import AdapterUnavailable
+def _method(target: Target) -> str:
+    """The method column: the target's options, e.g. "frames=soles" or "limits=fallback, restarts=30"."""
+    return ", ".join(f"{k}={v}" for k, v in sorted(target.options.items()))
+
+
+def _version(distribution: str) -> str:
+    from importlib.metadata import PackageNotFoundError, version
 
     try:
-        if name == "pinocchio":
-            from bench.adapters.pinocchio_adapter import PinocchioAdapter as cls
-        elif name == "pytorch_kinematics_cpu":
-            from bench.adapters.pytorch_kinematics_adapter import PytorchKinematicsAdapter as cls
+        return version(distribution)
+    except PackageNotFoundError:
+        return "not installed"
+
+
+@dataclass
+class Measured:
+    """What a measure returns: the path's value, the peer's (NaN for an absolute target), notes."""
+
+    value: float
+    peer_value: float = np.nan
+    note: str = ""
+    peer_note: str = ""
+    setting: str = ""
+    workload: str = ""
+    start_policy: str = ""
+
+
+# -- one robot ----------------------------------------------------------------------------------------
+class RobotCase:
+    """A robot of the run: its spec, reference robot, workloads and adapters, built on first use."""
+
+    def __init__(self, robot: str, sizes: FastSizes, seed: int, rows: Rows, rtb_methods=()):
+        from robots import SIDES, get_robot_spec
+
+        from .robot_models import closed_form_unavailable, reference_robot
+
+        self.name, self.sizes, self.seed, self.rows = robot, sizes, seed, rows
+        self.spec = get_robot_spec(robot)
+        self.robot = reference_robot(robot)
+        self.legs_only = set(self.robot.joint_names) == set(self.spec.joint_names)
+        self.full_pose = all(self.spec.full_pose(side) for side in SIDES)
+        self.closed_form = closed_form_unavailable(robot)
+        self.rtb_methods = tuple(rtb_methods)
+        self.left = self.spec.feet["left"]
+        self.soles = list(self.spec.feet.values())
+        self._adapters: dict[str, object] = {}
+        self._cache: dict = {}
+
+    # -- adapters ------------------------------------------------------------------------
+    def adapter(self, name: str):
+        """The adapter `name` for this robot (bench.adapters.make_adapter, built once), or
+        Unavailable with the reason: its AdapterUnavailable, or "not available" for a name
+        the registry does not hold."""
+        from .adapters import AdapterUnavailable, make_adapter
+
+        if name not in self._adapters:
+            try:
+                self._adapters[name] = make_adapter(name, self.spec)
+            except AdapterUnavailable as exc:
+                self._adapters[name] = Unavailable(str(exc))
+            except ValueError as exc:
+                if "unknown adapter" not in str(exc):
+                    raise
+                self._adapters[name] = Unavailable(f"not available: no adapter {name!r} in this installation")
+        adapter = self._adapters[name]
+        if isinstance(adapter, Unavailable):
+            raise adapter
+        return adapter
+
+    def fast(self, name: str) -> FastPath:
+        return FastPath(self.adapter(name))
+
+    # -- workloads -----------------------------------------------------------------------
+    @cached_property
+    def Q(self) -> np.ndarray:
+        from .workloads import WorkloadSpec, generate
+
+        return generate(WorkloadSpec("random_configs", self.name, self.sizes.configs, self.seed)).q
+
+    @cached_property
+    def reachable(self):
+        from .workloads import WorkloadSpec, generate
+
+        return generate(WorkloadSpec("reachable", self.name, self.sizes.configs, self.seed))
+
+    @cached_property
+    def unreachable(self):
+        from .workloads import WorkloadSpec, generate
+
+        return generate(WorkloadSpec("unreachable", self.name, self.sizes.unreachable, self.seed))
+
+    @cached_property
+    def q0(self) -> np.ndarray:
+        from .workloads import start_configurations
+
+        return start_configurations(self.name, "nominal", 1, self.seed)[0]
+
+    @cached_property
+    def sample(self) -> np.ndarray:
+        """Indices of the reachable targets each slow peer solves (spread over the workload)."""
+        n = min(self.sizes.peer_targets, self.sizes.configs)
+        return np.unique(np.linspace(0, self.sizes.configs - 1, n).astype(int))
+
+    def by_foot(self, workload, index=None):
+        """[(frame, side, row indices)] of a target workload (targets alternate feet)."""
+        frames = np.array(workload.frames)
+        index = np.arange(len(frames)) if index is None else np.asarray(index)
+        return [(foot, side, index[frames[index] == foot]) for side, foot in self.spec.feet.items()]
+
+    def once(self, key, compute):
+        """compute() the first time key is asked for on this robot, the stored result after."""
+        if key not in self._cache:
+            self._cache[key] = compute()
+        return self._cache[key]
+
+
+class FastPath:
+    """The calls of one fast adapter (reference_fast_numba or reference_fast_numpy) a target times."""
+
+    def __init__(self, adapter):
+        from .adapters.reference_fast import ReferenceFastNumbaAdapter
+
+        self.adapter, self.layout, self.fast = adapter, adapter.layout, adapter.fast
+        self.numba = isinstance(adapter, ReferenceFastNumbaAdapter)
+        if self.numba:
+            kernels = adapter.kernels
+            self.fk_batch, self.jacobian_batch = kernels.fk_batch, kernels.jacobian_batch
+            self.lm, self.leg_ik = kernels.lm_batch_solve, kernels.leg_ik_batch
         else:
-            from bench.adapters.placo_adapter import PlacoAdapter as cls
-        return cls(spec), ""
-    except AdapterUnavailable as exc:
-        return None, str(exc)
+            fast = adapter.fast
+            self.fk_batch, self.jacobian_batch = fast.fk_numpy.fk_batch, fast.fk_numpy.jacobian_batch
+            self.lm, self.leg_ik = fast.lm_batch.lm_batch, fast.analytic_batch.leg_ik_batch
+
+    def lm_solve(self, foot: str, targets, q0, limits: str, restarts: int = 0, seed: int = 0):
+        """The batched LM of this path on targets of one foot (LMBatchResult)."""
+        options = dict(tol=LM_TOL, max_iter=100, limits=limits)
+        if restarts:
+            result, _ = self.fast.lm_batch.with_restarts(self.lm, self.layout, foot, targets, q0, restarts, seed=seed,
+                                                         **options)
+            return result
+        return self.lm(self.layout, foot, targets, q0, **options)
 
 
-# -- compile times --------------------------------------------------------------------------------
-def first_call_times(s: Setup) -> dict:
-    """Seconds of each kernel's first call in this process (its compilation), plus "single":
-    the SingleCall built on the way. Only a fresh process measures compilation: see compile_rows."""
-    times = s.nb.compile_all(s.layout, FRAME)
-    foot_targets = s.reachable.targets[:2]
-    constants = leg_constants(s, FRAME)
-    t0 = time.perf_counter()
-    s.nb.leg_ik_batch(constants, foot_targets)
-    times["leg_ik_batch"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
-    s.nb.lm_batch_solve(s.layout, FRAME, foot_targets, s.q0)  # one kernel for both limits options
-    times["lm_batch"] = time.perf_counter() - t0
-    return times
-
-
-def compile_times_in_fresh_process(seed: int) -> dict[str, float]:
-    """first_call_times in a new Python process: the benchmark's earlier steps (or a test) may
-    already have compiled the kernels in this one, and a cached kernel costs microseconds."""
-    import json
-    import subprocess
-
-    script = ("import json; from bench import fast_targets as f; "
-              f"t = f.first_call_times(f.Setup({int(seed)}, f.QUICK)); t.pop('single'); print(json.dumps(t))")
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True)
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-def compile_rows(rows: Rows, s: Setup) -> None:
-    if s.nb is None:
-        rows.info("compile", "numba", "first-call compile time", np.nan, "s", s.numba_reason)
-        return
-    times = compile_times_in_fresh_process(s.seed)
-    s.single = first_call_times(s).pop("single")  # this process's kernels, compiled before any timing
-    for kernel, seconds in times.items():
-        rows.info("compile", "numba", f"first-call compile time: {kernel}", seconds, "s",
-                  "numba.njit, cache=False, measured in a fresh process: compiled once per process, "
-                  "excluded from every timing")
-    rows.info("compile", "numba", "first-call compile time: total", sum(times.values()), "s",
-              "all kernels above")
-
-
-def leg_constants(s: Setup, foot: str):
-    from reference_impl.analytic import LegGeometry
-
-    side = next(side for side, f in s.spec.feet.items() if f == foot)
-    return s.fast.analytic_batch.LegConstants.from_geometry(
-        LegGeometry.from_robot(s.robot, foot, s.spec.leg_joints[side]))
-
-
-# -- FK and Jacobian ---------------------------------------------------------------------------------
+# -- measures: one function per `measure` of the targets table ---------------------------------------------
 def _recursive_fk(robot, q):
     robot.forward_kinematics(q)
-    return (np.array([link.p for link in robot.links]), np.array([link.R for link in robot.links]))
+    return np.array([link.p for link in robot.links]), np.array([link.R for link in robot.links])
 
 
-def deviation_rows(rows: Rows, s: Setup) -> None:
-    """max |fast − recursive reference| for FK (every link) and the sole Jacobian."""
-    Q = s.Q[: s.budget.check_configs]
-    ref = [_recursive_fk(s.robot, q) for q in Q]
-    cols = s.layout.route_columns(FRAME)
-    J_ref = []
-    for q in Q:
-        s.robot.forward_kinematics(q)
-        J_ref.append(s.robot.jacobian(FRAME))
-    J_ref = np.stack(J_ref)
-    paths = {"numpy": (s.fast.fk_numpy.fk_batch, s.fast.fk_numpy.jacobian_batch)}
-    if s.nb is not None:
-        paths["numba"] = (s.nb.fk_batch, s.nb.jacobian_batch)
-    for path, (fk, jac) in paths.items():
-        p, R = fk(s.layout, Q)
-        d_fk = max(max(np.abs(p[n] - pr).max(), np.abs(R[n] - Rr).max()) for n, (pr, Rr) in enumerate(ref))
-        d_j = np.abs(jac(s.layout, Q, FRAME)[:, :, cols] - J_ref).max()
-        note = f"{len(Q)} configurations; the issue's rule: ≤ 1e-12"
-        rows.target("equality", path, "max |Δ| FK (every link) vs the recursive reference", d_fk, "", None,
-                    "<=", 1e-12, "", note)
-        rows.target("equality", path, f"max |Δ| Jacobian ({FRAME}) vs the recursive reference", d_j, "", None,
-                    "<=", 1e-12, "", note)
+def fk_deviation(case: RobotCase, target: Target) -> Measured:
+    """max |p_fast − p_ref|, |R_fast − R_ref| over every link, against Robot.forward_kinematics."""
+    path, Q = case.fast(target.path), case.Q[: case.sizes.check_configs]
+    p, R = path.fk_batch(path.layout, Q)
+    deviation = 0.0
+    for n, q in enumerate(Q):
+        p_ref, R_ref = _recursive_fk(case.robot, q)
+        deviation = max(deviation, np.abs(p[n] - p_ref).max(), np.abs(R[n] - R_ref).max())
+    return Measured(float(deviation), note=f"{len(Q)} configurations", setting=str(len(Q)), workload="random_configs")
 
 
-def batched_rows(rows: Rows, s: Setup) -> None:
-    pin, pin_reason = _peer("pinocchio", s.spec)
-    pk, pk_reason = _peer("pytorch_kinematics_cpu", s.spec)
-    fast, layout, Q = s.fast, s.layout, s.Q
-    out_np = fast.fk_numpy.fk_batch(layout, Q)
-    J_np, work = fast.fk_numpy.jacobian_batch(layout, Q, FRAME), fast.fk_numpy.soa_buffers(layout, N)
-    fk = {"numpy": lambda: fast.fk_numpy.fk_batch(layout, Q, out=out_np)}
-    jac = {"numpy": lambda: fast.fk_numpy.jacobian_batch(layout, Q, FRAME, out=J_np, work=work)}
-    if s.nb is not None:
-        out_nb, J_nb = s.nb.fk_batch(layout, Q), s.nb.jacobian_batch(layout, Q, FRAME)
-        fk["numba"] = lambda: s.nb.fk_batch(layout, Q, out=out_nb)
-        soles = list(s.spec.feet.values())
-        out_soles = s.nb.fk_batch(layout, Q, links=soles)
-        fk["numba, soles"] = lambda: s.nb.fk_batch(layout, Q, out=out_soles, links=soles)
-        jac["numba"] = lambda: s.nb.jacobian_batch(layout, Q, FRAME, out=J_nb)
-    peers_fk, peers_jac = {}, {}
-    if pin is not None:
-        model, data, pinocchio = pin.model, pin.data, pin.pin
-        Qp = np.ascontiguousarray(pin.q_map.scatter(Q, model.nq))
-        fid, lwa = pin.frame_id(FRAME), pinocchio.LOCAL_WORLD_ALIGNED
+def jacobian_deviation(case: RobotCase, target: Target) -> Measured:
+    """max |J_fast − J_ref| of both soles against Robot.jacobian (route columns)."""
+    path, Q = case.fast(target.path), case.Q[: case.sizes.check_configs]
+    deviation = 0.0
+    for sole in case.soles:
+        J = path.jacobian_batch(path.layout, Q, sole)[:, :, path.layout.route_columns(sole)]
+        for n, q in enumerate(Q):
+            case.robot.forward_kinematics(q)
+            deviation = max(deviation, np.abs(J[n] - case.robot.jacobian(sole)).max())
+    return Measured(float(deviation), note=f"{len(Q)} configurations", setting=str(len(Q)), workload="random_configs")
 
-        def pin_fk():
+
+def _pinocchio(case: RobotCase):
+    pin = case.adapter("pinocchio")
+    return pin, pin.pin, pin.model, pin.data, np.ascontiguousarray(pin.q_map.scatter(case.Q, pin.model.nq))
+
+
+def _pinocchio_fk(case: RobotCase, frames: str):
+    """(callable, note): the user's loop of Pinocchio FK over the configurations."""
+    pin, pinocchio, model, data, Qp = _pinocchio(case)
+    if frames == "every_link":
+        def run():
             for q in Qp:
                 pinocchio.framesForwardKinematics(model, data, q)
+        return run, "Python loop of pin.framesForwardKinematics (every frame)"
+    ids = [pin.frame_id(f) for f in case.soles]
 
-        def pin_jac():
-            for q in Qp:
-                pinocchio.computeFrameJacobian(model, data, q, fid, lwa)
-
-        peers_fk["pinocchio"], peers_jac["pinocchio"] = pin_fk, pin_jac
-    if pk is not None:
-        torch = pk.torch
-        th = pk._tensor(pk.q_map.scatter(Q, len(pk.joint_names)))
-
-        def pk_fk():
-            with torch.no_grad():
-                pk.chain.forward_kinematics(th)
-
-        peers_fk["pytorch_kinematics_cpu"] = pk_fk
-    t_fk, t_jac = paired(fk, peers_fk, s.budget.repeats), paired(jac, peers_jac, s.budget.repeats)
-    notes = {
-        "numba": "compiled kernel, one thread, outputs into preallocated arrays (prefetched for writing)",
-        "numpy": "structure-of-arrays numpy, outputs into preallocated arrays",
-        "pinocchio": "Python loop of pin.framesForwardKinematics (all frames)",
-        "pytorch_kinematics_cpu": "chain.forward_kinematics(th), float64 batch tensor, torch 1 thread",
-    }
-    for key, path, metric, extra in (
-            ("numba", "numba", "time per configuration, FK of every link, every pose returned, N = 10 000", ""),
-            ("numba, soles", "numba", "time per configuration, FK of every link, the 2 sole poses returned, N = 10 000",
-             "; fk_batch(..., links=soles): the same computation, 2 of 15 poses written out"),
-            ("numpy", "numpy", "time per configuration, FK of every link, every pose returned, N = 10 000", "")):
-        for peer, threshold, reason in (("pinocchio", 1 / 3, pin_reason), ("pytorch_kinematics_cpu", 1 / 20, pk_reason)):
-            if key not in fk:
-                rows.missing("fk_batch", path, metric, peer, "<=", threshold, "s", s.numba_reason)
-            elif peer not in peers_fk:
-                rows.missing("fk_batch", path, metric, peer, "<=", threshold, "s", reason)
-            else:
-                mine, theirs = t_fk[(key, peer)]
-                rows.target("fk_batch", path, metric, mine / N, peer, theirs / N, "<=", threshold, "s",
-                            f"{notes[path]}{extra}; peer: {notes[peer]}; the two alternating")
-    if "numba" in fk and "pinocchio" in peers_fk:
-        together = interleaved({**fk, **peers_fk}, s.budget.repeats)
-        rows.info("fk_batch", "numba", "time per configuration, FK of every link, every pose returned, N = 10 000, "
-                  "rounds alternating with every FK of this table", together["numba"] / N, "s",
-                  f"{notes['numba']}; between its rounds run {', '.join(k for k in together if k != 'numba')}, "
-                  "whose memory traffic evicts its 14 MB output between rounds; "
-                  f"peer: {notes['pinocchio']}", "pinocchio", together["pinocchio"] / N)
-    for path in ("numba", "numpy"):
-        metric = f"time per configuration, Jacobian of {FRAME}, N = 10 000"
-        if path not in jac:
-            rows.missing("jacobian_batch", path, metric, "pinocchio", "<=", 1 / 3, "s", s.numba_reason)
-        elif "pinocchio" not in peers_jac:
-            rows.missing("jacobian_batch", path, metric, "pinocchio", "<=", 1 / 3, "s", pin_reason)
-        else:
-            mine, theirs = t_jac[(path, "pinocchio")]
-            rows.target("jacobian_batch", path, metric, mine / N, "pinocchio", theirs / N,
-                        "<=", 1 / 3, "s", f"{notes[path]}, 6 × 12 with zero columns off the route; "
-                        "peer: Python loop of pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED); the two alternating")
-    # the lecture code itself, for scale (the plain vectorised batch.py and the recursion)
-    t0 = time.perf_counter()
-    s.robot.forward_kinematics_batch(Q)
-    rows.info("fk_batch", "reference_impl.batch", "time per configuration, FK of every link, N = 10 000",
-              (time.perf_counter() - t0) / N, "s", "the plain vectorised batch path (one run)")
-    sample = Q[:1000]
-    t0 = time.perf_counter()
-    for q in sample:
-        s.robot.forward_kinematics(q)
-    rows.info("fk_batch", "recursive", "time per configuration, FK of every link", (time.perf_counter() - t0) / len(sample),
-              "s", "the lecture's recursion, Robot.forward_kinematics, 1000 configurations (one run)")
+    def run_soles():
+        for q in Qp:
+            pinocchio.forwardKinematics(model, data, q)
+            for i in ids:
+                pinocchio.updateFramePlacement(model, data, i)
+    return run_soles, "Python loop of pin.forwardKinematics + pin.updateFramePlacement of the two soles"
 
 
-def single_call_rows(rows: Rows, s: Setup) -> None:
-    pin, pin_reason = _peer("pinocchio", s.spec)
-    Q = s.Q[: s.budget.single_calls]
-    metrics = {"fk": "time per call, FK of every link, one configuration from Python",
-               "jacobian": f"time per call, Jacobian of {FRAME}, one configuration from Python"}
-    if s.nb is None or pin is None:
-        for op, metric in metrics.items():
-            rows.missing(f"single_{op}", "numba", metric, "pinocchio", "<=", 1.0, "s", s.numba_reason or pin_reason)
-        return
-    one = s.single
-    model, data, pinocchio = pin.model, pin.data, pin.pin
-    Qp = np.ascontiguousarray(pin.q_map.scatter(Q, model.nq))
-    fid, lwa = pin.frame_id(FRAME), pinocchio.LOCAL_WORLD_ALIGNED
+def _pytorch_fk(case: RobotCase, frames: str):
+    pk = case.adapter("pytorch_kinematics_cpu")
+    torch, th = pk.torch, pk._tensor(pk.q_map.scatter(case.Q, len(pk.joint_names)))
+    indices = None if frames == "every_link" else pk.chain.get_frame_indices(*case.soles)
 
-    def loop(f, rows_):
+    def run():
+        with torch.no_grad():
+            pk.chain.forward_kinematics(th, frame_indices=indices)
+    return run, ("chain.forward_kinematics(th" + (")" if indices is None else ", frame_indices=the soles)")
+                 + ", float64 batch tensor, torch on 1 thread")
+
+
+PEER_FK = {"pinocchio": _pinocchio_fk, "pytorch_kinematics_cpu": _pytorch_fk}
+
+
+def _peer_of(table: dict, target: Target):
+    if target.peer not in table:
+        raise ValueError(f"{TARGETS_FILE}: target {target.id!r}: measure {target.measure!r} has no peer "
+                         f"{target.peer!r}; it knows {sorted(table)}")
+    return table[target.peer]
+
+
+def fk_batch(case: RobotCase, target: Target) -> Measured:
+    """Seconds per configuration of the batched FK (options.frames: every_link | soles)
+    against the peer's, the two alternating."""
+    frames = target.options.get("frames", "every_link")
+    peer_fk = _peer_of(PEER_FK, target)
+    path, Q, N = case.fast(target.path), case.Q, case.sizes.configs
+    if frames == "soles":
+        if not path.numba:
+            raise Unavailable(f"not supported: {target.path} has no FK of selected links")
+        out = path.fk_batch(path.layout, Q, links=case.soles)
+        fast = lambda: path.fk_batch(path.layout, Q, out=out, links=case.soles)  # noqa: E731
+    elif frames == "every_link":
+        out = path.fk_batch(path.layout, Q)
+        fast = lambda: path.fk_batch(path.layout, Q, out=out)  # noqa: E731
+    else:
+        raise ValueError(f"{TARGETS_FILE}: target {target.id!r}: frames {frames!r} is not every_link or soles")
+    peer, peer_note = peer_fk(case, frames)
+    t = interleaved({"fast": fast, "peer": peer}, case.sizes.repeats)
+    note = "outputs into preallocated arrays, one thread; the two alternating"
+    if frames == "every_link":
+        note += "; " + memory_note(case, target.path)
+    return Measured(t["fast"] / N, t["peer"] / N, note, peer_note, setting=str(N), workload="random_configs")
+
+
+def jacobian_batch(case: RobotCase, target: Target) -> Measured:
+    """Seconds per configuration of the batched left-sole Jacobian against Pinocchio's loop."""
+    _peer_of({"pinocchio": None}, target)
+    path, Q, N, frame = case.fast(target.path), case.Q, case.sizes.configs, case.left
+    out = path.jacobian_batch(path.layout, Q, frame)
+    fast = lambda: path.jacobian_batch(path.layout, Q, frame, out=out)  # noqa: E731
+    pin, pinocchio, model, data, Qp = _pinocchio(case)
+    fid, lwa = pin.frame_id(frame), pinocchio.LOCAL_WORLD_ALIGNED
+
+    def peer():
+        for q in Qp:
+            pinocchio.computeFrameJacobian(model, data, q, fid, lwa)
+
+    t = interleaved({"fast": fast, "peer": peer}, case.sizes.repeats)
+    return Measured(t["fast"] / N, t["peer"] / N, f"frame {frame}; outputs into a preallocated array; alternating",
+                    f"Python loop of pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED), frame {frame}",
+                    setting=str(N), workload="random_configs")
+
+
+def single_call(case: RobotCase, target: Target) -> Measured:
+    """Seconds per call of kernels_numba.SingleCall (options.call) from a Python loop, against
+    Pinocchio's call of the same kind in the same loop."""
+    _peer_of({"pinocchio": None}, target)
+    call = target.options["call"]
+    path = case.fast(target.path)
+    if not path.numba:
+        raise Unavailable(f"not supported: {target.path} has no single-call kernels")
+    one = path.adapter.single_call(case.left)
+    pin, pinocchio, model, data, Qp = _pinocchio(case)
+    Q, N = case.Q, case.sizes.configs
+    if call.startswith("fk"):
+        peer_call, peer_note = (lambda q: pinocchio.framesForwardKinematics(model, data, q),
+                                "pin.framesForwardKinematics(model, data, q)")
+    else:
+        fid, lwa = pin.frame_id(case.left), pinocchio.LOCAL_WORLD_ALIGNED
+        peer_call, peer_note = (lambda q: pinocchio.computeFrameJacobian(model, data, q, fid, lwa),
+                                "pin.computeFrameJacobian(model, data, q, id, LOCAL_WORLD_ALIGNED), a new array")
+    mine = getattr(one, call)
+
+    def loop(f, rows):
         def run():
-            for q in rows_:
+            for q in rows:
                 f(q)
         return run
 
-    ffk, cfj = pinocchio.framesForwardKinematics, pinocchio.computeFrameJacobian
-    t = {**paired({"fk_into": loop(one.fk_into, Q), "fk": loop(one.fk, Q)},
-                  {"pin_fk": loop(lambda q: ffk(model, data, q), Qp)}, s.budget.repeats),
-         **paired({"jacobian_into": loop(one.jacobian_into, Q), "jacobian": loop(one.jacobian, Q)},
-                  {"pin_jac": loop(lambda q: cfj(model, data, q, fid, lwa), Qp)}, s.budget.repeats)}
-    # the loop and lambda overhead is the same on both sides: report per call as measured
-    n = len(Q)
-    for op, calls, peer in (("fk", ("fk_into", "fk"), "pin_fk"), ("jacobian", ("jacobian_into", "jacobian"), "pin_jac")):
-        for call in calls:
-            form = (f"SingleCall.{call}(q): functools.partial around the kernel, result in its buffer"
-                    if call.endswith("_into") else f"SingleCall.{call}(q): a Python method returning the buffer")
-            peer_note = ("pin.framesForwardKinematics(model, data, q)" if op == "fk"
-                         else "pin.computeFrameJacobian(model, data, q, id, LOCAL_WORLD_ALIGNED), returns a new 6 × 12 array")
-            mine, theirs = t[(call, peer)]
-            rows.target(f"single_{op}", "numba", metrics[op] + f" [{call}]", mine / n, "pinocchio", theirs / n,
-                        "<=", 1.0, "s", f"{form}; peer: {peer_note}; both in a Python for-loop over {n} rows, "
-                        "the two alternating")
-    q = Q[:1]
-    t0 = time.perf_counter()
-    for _ in range(200):
-        s.fast.fk_numpy.fk_batch(s.layout, q)
-    rows.info("single_fk", "numpy", metrics["fk"], (time.perf_counter() - t0) / 200, "s",
-              "fk_numpy.fk_batch on a batch of one (numpy's per-call overhead; 200 calls)")
+    t = interleaved({"fast": loop(mine, Q), "peer": loop(peer_call, Qp)}, case.sizes.repeats)
+    return Measured(t["fast"] / N, t["peer"] / N, f"a Python for-loop over {N} configurations; alternating",
+                    peer_note + ", the same loop", setting="1", workload="random_configs")
 
 
-# -- closed-form IK ------------------------------------------------------------------------------------
-def analytic_rows(rows: Rows, s: Setup) -> None:
-    from reference_impl import analytic
+# -- memory ---------------------------------------------------------------------------------------------
+def write_bandwidth(case: RobotCase) -> float:
+    """Bytes per second numpy writes into a buffer the size of the every-link FK output (one
+    row per robot; the buffer is touched once before timing)."""
+    def measure():
+        buffer = np.empty((case.sizes.configs, len(case.robot.links), 12))
+        t = interleaved({"fill": lambda: buffer.fill(1.0)}, case.sizes.repeats)["fill"]
+        bandwidth = buffer.nbytes / t
+        case.rows.info("numpy", case.name, "memory_write", "write_bandwidth_bytes_per_s", bandwidth, "",
+                       setting=str(case.sizes.configs),
+                       note=f"ndarray.fill of {buffer.nbytes / 1e6:.3g} MB (N × links × 12 doubles), median of "
+                            f"{case.sizes.repeats} rounds")
+        return bandwidth
+    return case.once("bandwidth", measure)
 
+
+def memory_note(case: RobotCase, path: str) -> str:
+    """Bytes the every-link FK of path writes per configuration and what the write bandwidth
+    makes of them (rows written once per robot and path)."""
+    links = len(case.robot.links)
+    per_config = links * 12 * 8  # p (3) and R (9) doubles per link
+    bandwidth = write_bandwidth(case)
+
+    def rows():
+        case.rows.info(path, case.name, "fk_batch", "bytes_written_per_config", per_config, "count",
+                       method="frames=every_link", setting=str(case.sizes.configs),
+                       note=f"{links} links × 12 doubles × 8 bytes")
+        case.rows.info(path, case.name, "fk_batch", "write_time_per_config_at_bandwidth", per_config / bandwidth,
+                       "s", method="frames=every_link", setting=str(case.sizes.configs),
+                       note="bytes written per configuration / the measured write bandwidth: the time the "
+                            "output alone costs")
+    case.once(("memory rows", path), rows)
+    return (f"writes {per_config} bytes per configuration ({links} links), "
+            f"{per_config / bandwidth * 1e9:.3g} ns at the measured write bandwidth")
+
+
+# -- closed-form leg IK --------------------------------------------------------------------------------
+def _closed_form(case: RobotCase, target: Target):
+    if case.closed_form:
+        raise Unavailable(case.closed_form)
     from .robot_models import closed_form_leg
+
+    path = case.fast(target.path)
+    constants = {foot: path.fast.analytic_batch.LegConstants.from_geometry(closed_form_leg(case.name, side))
+                 for side, foot in case.spec.feet.items()}
+    return path, constants
+
+
+def analytic_rate(case: RobotCase, target: Target) -> Measured:
+    """Exact closed-form solves per second, batched over the reachable targets of both feet."""
+    path, constants = _closed_form(case, target)
+    T, feet = case.reachable.targets, case.by_foot(case.reachable)
+    solve = lambda: [path.leg_ik(constants[foot], T[idx]) for foot, _, idx in feet]  # noqa: E731
+    t = interleaved({"solve": solve}, max(1, case.sizes.repeats // 3))["solve"]
+    return Measured(len(T) / t, note="the same branch order and pick as reference_impl.analytic; no FK check inside",
+                    setting=str(len(T)), workload="reachable")
+
+
+def analytic_round_trip(case: RobotCase, target: Target) -> Measured:
+    """max position (m) / rotation (rad) error of FK(closed-form answer) against the target."""
     from reference_impl.batch import rotation_angle_batch
 
-    paths = {"numpy": s.fast.analytic_batch.leg_ik_batch}
-    if s.nb is not None:
-        paths["numba"] = s.nb.leg_ik_batch
-    feet = s.by_foot(s.reachable)
-    constants = {foot: leg_constants(s, foot) for foot, _, _ in feet}
-    T = s.reachable.targets
-    solves = {}
-    for path, solve in paths.items():
-        solves[path] = lambda solve=solve: [solve(constants[foot], T[idx]) for foot, _, idx in feet]
-    geo = {foot: closed_form_leg(ROBOT, side) for foot, side, _ in feet}
-    solves["reference_impl.analytic"] = lambda: [analytic.leg_ik_batch(geo[foot], T[idx], verify=False)
-                                                 for foot, _, idx in feet]
-    t = interleaved(solves, max(3, s.budget.repeats // 3))
-    reference = {foot: out for (foot, _, _), out in zip(feet, solves["reference_impl.analytic"]())}
-    for path in ("numba", "numpy"):
-        metric = "exact solves per second, N = 10 000 sole targets (both feet)"
-        if path not in paths:
-            rows.missing("analytic_batch", path, metric, "", ">=", 1e6, "1/s", s.numba_reason)
-            continue
-        rows.target("analytic_batch", path, metric, N / t[path], "", None, ">=", 1e6, "1/s",
-                    "closed form of reference_impl.analytic, the same branch order and pick; no FK check inside")
-        outs = {foot: out for (foot, _, _), out in zip(feet, solves[path]())}
-        pos, rot, dq, success = [], [], [], []
-        for foot, _, idx in feet:
-            out = outs[foot]
-            Qf = np.tile(s.q0, (len(idx), 1))
-            Qf[:, [s.robot.joint_index(j) for j in geo[foot].joints]] = out.q
-            Tk = s.robot.forward_kinematics_batch(Qf)[:, s.robot.link_index(foot)]
-            pos.append(np.linalg.norm(Tk[:, :3, 3] - T[idx][:, :3, 3], axis=1))
-            rot.append(rotation_angle_batch(Tk[:, :3, :3], T[idx][:, :3, :3]))
-            dq.append(np.abs(out.q - reference[foot].q).max())
-            success.append(out.success)
-        round_trip = max(np.concatenate(pos).max(), np.concatenate(rot).max())
-        rows.target("analytic_batch", path, "FK round trip, max of position (m) and rotation (rad) error",
-                    round_trip, "", None, "<=", 1e-10, "", "reference_impl.batch forward kinematics of the returned q")
-        rows.info("analytic_batch", path, "success rate on reachable targets", 100 * np.concatenate(success).mean(), "%",
-                  "reachable AND within the joint limits")
-        rows.info("analytic_batch", path, "max |Δq| vs reference_impl.analytic.leg_ik_batch", max(dq), "rad",
-                  "the same branch for every target; differences are rounding, largest near a straight knee")
-        flags = [paths[path](constants[foot], s.unreachable.targets[idx]) for foot, _, idx in s.by_foot(s.unreachable)]
-        wrong = sum(int(f.success.sum() + f.reachable.sum()) for f in flags)
-        rows.target("analytic_batch", path, "unreachable targets flagged as successes or reachable",
-                    wrong, "", None, "<=", 0.0, "count",
-                    f"{len(s.unreachable)} targets at 1.05-1.5 × the reach bound (workload unreachable)")
-    rows.info("analytic_batch", "reference_impl.analytic", "exact solves per second, N = 10 000 sole targets (both feet)",
-              N / t["reference_impl.analytic"], "1/s", "the plain vectorised closed form (all 8 branches), verify=False")
+    path, constants = _closed_form(case, target)
+    T, errors, success = case.reachable.targets, [], []
+    for side, (foot, _, idx) in zip(case.spec.feet, case.by_foot(case.reachable)):
+        out = path.leg_ik(constants[foot], T[idx])
+        Q = np.tile(case.q0, (len(idx), 1))
+        Q[:, [case.robot.joint_index(j) for j in case.spec.leg_joints[side]]] = out.q
+        Tk = case.robot.forward_kinematics_batch(Q)[:, case.robot.link_index(foot)]
+        ok = out.success
+        errors += [np.linalg.norm(Tk[ok, :3, 3] - T[idx][ok, :3, 3], axis=1),
+                   rotation_angle_batch(Tk[ok, :3, :3], T[idx][ok, :3, :3])]
+        success.append(ok)
+    rate = 100 * np.concatenate(success).mean()
+    case.rows.info(target.path, case.name, "analytic_round_trip", "success_rate", rate, "%", setting=str(len(T)),
+                   workload="reachable", note="closed form: reachable AND within the joint limits")
+    return Measured(float(max((e.max() for e in errors if len(e)), default=np.nan)),
+                    note="reference_impl.batch FK of the answers that succeeded", setting=str(len(T)),
+                    workload="reachable")
 
 
-# -- Levenberg-Marquardt ----------------------------------------------------------------------------------
-RESTARTS = 30
+def analytic_unreachable(case: RobotCase, target: Target) -> Measured:
+    """Unreachable targets the closed form calls successes or reachable (must be none)."""
+    path, constants = _closed_form(case, target)
+    flags = [path.leg_ik(constants[foot], case.unreachable.targets[idx]) for foot, _, idx in case.by_foot(case.unreachable)]
+    wrong = sum(int(f.success.sum() + f.reachable.sum()) for f in flags)
+    return Measured(float(wrong), note=f"{len(case.unreachable)} targets", setting=str(len(case.unreachable)),
+                    workload="unreachable")
 
 
-def lm_rows(rows: Rows, s: Setup) -> None:
-    from bench.adapters.base import IKSettings
-
-    settings = IKSettings()  # 1e-10 m, 1e-10 rad, 100 iterations: the suite's default stopping rule
-    tol = min(settings.position_tol, settings.rotation_tol)
-    placo, placo_reason = _peer("placo", s.spec)
-    feet = s.by_foot(s.reachable)
-    T = s.reachable.targets
-    paths = {"numpy": s.fast.lm_batch.lm_batch}
-    if s.nb is not None:
-        paths["numba"] = s.nb.lm_batch_solve
-    # PlaCo: median full solve time on a sample, success by the reference FK
-    placo_median, placo_note = np.nan, placo_reason
-    if placo is not None:
-        sample = np.linspace(0, N - 1, s.budget.placo_targets).astype(int)
-        times, ok = [], []
-        for i in sample:
-            frame = s.reachable.frames[i]
-            t0 = time.perf_counter()
-            outcome = placo.ik(T[i], frame, s.q0, settings)
-            times.append(time.perf_counter() - t0)
-            ok.append(_judge(s, outcome.q, frame, T[i], tol))
-        placo_median = float(np.median(times))
-        placo_note = (f"median over {len(sample)} targets from the nominal posture; its success by the reference "
-                      f"FK and joint limits: {100 * np.mean(ok):.2f} %")
-        rows.info("lm", "placo", "success rate (reference FK, 1e-10, joint limits)", 100 * np.mean(ok), "%",
-                  f"{len(sample)} targets; KinematicsSolver frame task, solve(True) + update_kinematics, ≤ 100 steps")
-    for path in ("numba", "numpy"):
-        if path not in paths:
-            for metric in ("success rate from the nominal posture", "time per target, batched"):
-                rows.missing("lm", path, metric, "placo" if "time" in metric else "", "<=" if "time" in metric else ">=",
-                             1.0 if "time" in metric else 99.9, "s" if "time" in metric else "%", s.numba_reason)
-            continue
-        for limits in LM_VARIANTS:
-            _lm_variant_rows(rows, s, path, paths[path], limits, settings, feet, placo_median, placo_note,
-                             placo_reason)
-    path = "numba" if "numba" in paths else "numpy"
-    for limits in LM_VARIANTS:
-        _other_seed_rows(rows, s, path, paths[path], limits, settings)
+# -- Levenberg-Marquardt and the peers' IK ---------------------------------------------------------------
+def _lm_path(case: RobotCase, target: Target) -> FastPath:
+    if not case.full_pose:
+        raise Unavailable("not supported: position-only leg (the fast LM's stopping rule is the 6-D ‖e‖ < tol)")
+    return case.fast(target.path)
 
 
-LM_VARIANTS = {  # limits option -> (label in the metric, what it is)
-    "check": ("", "ik.py's LM (same W_E, w̄, ‖e‖ < 1e-10, 100 iterations), limits checked afterwards as in "
-                  "the lecture"),
-    "interior": (", limits=\"interior\"", "ik.py's joint-limit-aware LM (log barrier + rotation-weight ramp + bias fade, "
-                                          "ik.lm_interior_step; not the lecture's), ‖e‖ < 1e-10, 100 iterations"),
-    "fallback": (", limits=\"fallback\"", "ik.py's LM, then its limits=\"interior\" for the targets whose answer "
-                                          "failed, from the same nominal posture (no other start; not the lecture's), "
-                                          "‖e‖ < 1e-10, ≤ 100 iterations each"),
-}
-def _lm_options(settings, limits: str) -> dict:
-    """The batched LM's keyword options for the suite's stopping rule and a limits option."""
-    return dict(tol=min(settings.position_tol, settings.rotation_tol), max_iter=settings.max_iter, limits=limits)
+def _lm_results(case: RobotCase, target: Target):
+    """The LM of a target's path and options on every reachable target (stored per robot)."""
+    path = _lm_path(case, target)
+    limits, restarts = target.options.get("limits", "check"), int(target.options.get("restarts", 0))
+    key = ("lm", target.path, limits, restarts)
+
+    def solve():
+        T, success = case.reachable.targets, np.zeros(case.sizes.configs, dtype=bool)
+        for foot, _, idx in case.by_foot(case.reachable):
+            success[idx] = path.lm_solve(foot, T[idx], case.q0, limits, restarts, seed=case.seed).success
+        return success
+    return case.once(key, solve)
 
 
-OTHER_SEEDS = 5  # workload seeds seed + 1 ... seed + 5: how much a success rate moves with the sample
+def peer_solves(case: RobotCase, peer: str, method: str | None):
+    """(success (n,), seconds (n,), note) of the peer's ik() with method (None: its first
+    ik_methods) on case.sample from the nominal posture, one call per target, judged by
+    bench.ik_protocol.judge at LM_TOL (stored per robot)."""
+    from .adapters import IKSettings
+    from .ik_protocol import ToleranceProfile, judge as independent_check
+
+    def solve():
+        adapter = case.adapter(peer)
+        chosen = method or adapter.ik_methods[0]
+        T, frames, settings = case.reachable.targets, case.reachable.frames, IKSettings()
+        profile = ToleranceProfile("fast_targets", LM_TOL, LM_TOL)
+        answers = {}
+
+        def call(i):
+            try:
+                answers[i] = adapter.ik(T[i], frames[i], case.q0, settings, chosen)
+            except Exception as exc:  # noqa: BLE001 - a library that raises fails that target
+                answers[i] = exc
+        times = alternating_calls({"peer": call}, case.sample)["peer"]
+        success = np.array([not isinstance(answers[i], Exception) and "failure_kind" not in
+                            independent_check(case.robot, answers[i].q, frames[i], T[i], profile, 1e-6)
+                            for i in case.sample])
+        raised = sum(isinstance(a, Exception) for a in answers.values())
+        note = (f"{len(case.sample)} targets, one ik() call each from the nominal posture, method {chosen}"
+                + (f"; {raised} raised" if raised else ""))
+        label = chosen
+        case.rows.info(peer, case.name, "ik", "success_rate", 100 * success.mean(), "%", method=label,
+                       setting=str(len(case.sample)), workload="reachable", start_policy="nominal",
+                       note=note + f"; independent check at {LM_TOL:g} m / rad and the joint limits")
+        case.rows.info(peer, case.name, "ik", "time_median", float(np.median(times)), "s", method=label,
+                       setting=str(len(case.sample)), workload="reachable", start_policy="nominal", note=note)
+        return success, times, note
+    return case.once(("peer", peer, method), solve)
 
 
-def _other_seed_rows(rows: Rows, s: Setup, path, solve, limits, settings) -> None:
-    """The one-start success rate of an LM variant on OTHER_SEEDS other samples of 10 000
-    reachable targets (informational: the target is judged on the suite's sample)."""
-    from bench.workloads import WorkloadSpec, generate
+def _peer_method(case: RobotCase, target: Target) -> str | None:
+    """The peer's IK method of a target: options.peer_method, "best" = the Toolbox variant
+    (of case.rtb_methods the adapter offers) of highest success, then lowest median time."""
+    method = target.options.get("peer_method")
+    if method != "best":
+        return method
+    offered = [m for m in case.rtb_methods if m in case.adapter(target.peer).ik_methods]
+    if not offered:
+        raise Unavailable(f"not supported: {target.peer} offers none of {list(case.rtb_methods)}")
+    scores = {m: peer_solves(case, target.peer, m) for m in offered}
+    return max(offered, key=lambda m: (scores[m][0].mean(), -np.median(scores[m][1])))
 
-    label, _ = LM_VARIANTS[limits]
-    options = _lm_options(settings, limits)
-    seeds = [s.seed + k for k in range(1, OTHER_SEEDS + 1)]
-    rates = []
+
+def lm_success(case: RobotCase, target: Target) -> Measured:
+    """Success rate (%) of the path's LM from the nominal posture; with a peer, on the peer's
+    sample of targets, against the peer's success on the same targets."""
+    success = _lm_results(case, target)
+    limits = target.options.get("limits", "check")
+    if not target.peer:
+        other = _other_samples(case, target)
+        return Measured(100 * success.mean(), note=f"{len(success)} reachable targets; success = converged AND within "
+                        "the joint limits" + other, setting=str(len(success)), workload="reachable",
+                        start_policy="nominal")
+    method = _peer_method(case, target)
+    peer_success, _, peer_note = peer_solves(case, target.peer, method)
+    return Measured(100 * success[case.sample].mean(), 100 * peer_success.mean(),
+                    f"the same {len(case.sample)} targets as the peer, limits={limits}", peer_note,
+                    setting=str(len(case.sample)), workload="reachable", start_policy="nominal")
+
+
+def _other_samples(case: RobotCase, target: Target) -> str:
+    """options.other_samples: the success rate on that many other workload seeds (a note)."""
+    from .workloads import WorkloadSpec, generate
+
+    count = int(target.options.get("other_samples", 0))
+    if not count:
+        return ""
+    path, limits, rates = case.fast(target.path), target.options.get("limits", "check"), []
+    seeds = [case.seed + k for k in range(1, count + 1)]
     for seed in seeds:
-        workload = generate(WorkloadSpec("reachable", ROBOT, N, seed))
-        success = [solve(s.layout, foot, workload.targets[idx], s.q0, **options).success
-                   for foot, _, idx in s.by_foot(workload)]
-        rates.append(100 * np.concatenate(success).mean())
-    rows.info("lm", path, f"success rate from the nominal posture (one start){label}, lowest of {OTHER_SEEDS} "
-              "other samples", min(rates), "%", "samples of 10 000 reachable targets at seeds "
-              + ", ".join(f"{seed}: {rate:.2f} %" for seed, rate in zip(seeds, rates)))
+        workload = generate(WorkloadSpec("reachable", case.name, case.sizes.configs, seed))
+        ok = [path.lm_solve(foot, workload.targets[idx], case.q0, limits).success
+              for foot, _, idx in case.by_foot(workload)]
+        rates.append(100 * np.concatenate(ok).mean())
+    return "; other samples (seed: %): " + ", ".join(f"{s}: {r:.2f}" for s, r in zip(seeds, rates))
 
 
-def _lm_variant_rows(rows: Rows, s: Setup, path, solve, limits, settings, feet, placo_median, placo_note,
-                     placo_reason) -> None:
-    """Success, batched time, latency and the restart variant of one LM variant on one path."""
-    label, what = LM_VARIANTS[limits]
-    T, options = s.reachable.targets, _lm_options(settings, limits)
-
-    def batch():
-        return [solve(s.layout, foot, T[idx], s.q0, **options) for foot, _, idx in feet]
-
-    t = interleaved({"lm": batch}, s.budget.lm_repeats)["lm"]
-    results = batch()
-    success = np.concatenate([r.success for r in results])
-    iterations = np.concatenate([r.iterations for r in results])
-    rows.target("lm", path, f"success rate from the nominal posture (one start){label}", 100 * success.mean(), "",
-                None, ">=", 99.9, "%", f"{what}; success = converged AND within the joint limits; "
-                + _failures(results))
-    metric = f"time per target, batched over 10 000 targets{label}"
-    if np.isfinite(placo_median):
-        rows.target("lm", path, metric, t / N, "placo", placo_median, "<=", 1.0, "s",
-                    f"median iterations {np.median(iterations):g}; peer: {placo_note}")
-    else:
-        rows.missing("lm", path, metric, "placo", "<=", 1.0, "s", placo_reason)
-    # single-target latency
-    sample = np.linspace(0, N - 1, s.budget.latency_targets if path == "numba" else s.budget.latency_targets // 5)
-    latency = []
-    for i in sample.astype(int):
-        frame = s.reachable.frames[i]
-        t0 = time.perf_counter()
-        solve(s.layout, frame, T[i:i + 1], s.q0, **options)
-        latency.append(time.perf_counter() - t0)
-    rows.info("lm", path, f"single-target latency (median){label}", float(np.median(latency)), "s",
-              f"{len(sample)} targets solved one call each", peer="placo", peer_value=placo_median)
-    # restarts
-    t0 = time.perf_counter()
-    restarted = [s.fast.lm_batch.with_restarts(solve, s.layout, foot, T[idx], s.q0, RESTARTS, seed=s.seed, **options)
-                 for foot, _, idx in feet]
-    t_restart = time.perf_counter() - t0
-    success_r = np.concatenate([r.success for r, _ in restarted])
-    starts = np.concatenate([n for _, n in restarted])
-    rows.target("lm", path, f"success rate, nominal start + ≤ {RESTARTS} random restarts{label}",
-                100 * success_r.mean(), "", None, ">=", 99.9, "%",
-                f"a variant of the target (restarts are not one start): failed targets restart from seeded random "
-                f"configurations inside the limits; mean starts {starts.mean():.3f}, max {starts.max()}; "
-                + _failures([r for r, _ in restarted]))
-    if np.isfinite(placo_median):
-        rows.target("lm", path, f"time per target, nominal start + ≤ {RESTARTS} random restarts{label}",
-                    t_restart / N, "placo", placo_median, "<=", 1.0, "s", "one run")
+def lm_time(case: RobotCase, target: Target) -> Measured:
+    """Seconds per target of the batched LM over every reachable target, against the peer's
+    median single solve on its sample."""
+    path = _lm_path(case, target)
+    limits, restarts = target.options.get("limits", "check"), int(target.options.get("restarts", 0))
+    T, N = case.reachable.targets, case.sizes.configs
+    feet = case.by_foot(case.reachable)
+    batch = lambda: [path.lm_solve(foot, T[idx], case.q0, limits, restarts, case.seed) for foot, _, idx in feet]  # noqa: E731
+    t = interleaved({"lm": batch}, case.sizes.lm_repeats)["lm"]
+    method = _peer_method(case, target)
+    _, times, peer_note = peer_solves(case, target.peer, method)
+    return Measured(t / N, float(np.median(times)), f"batched over {N} targets, limits={limits}, median of "
+                    f"{case.sizes.lm_repeats} runs", "median solve; " + peer_note, setting=str(N),
+                    workload="reachable", start_policy="nominal")
 
 
-def _failures(results) -> str:
-    converged = np.concatenate([r.converged for r in results])
-    within = np.concatenate([r.within_limits for r in results])
-    return (f"failures: {100 * (converged & ~within).mean():.2f} % converged outside the joint limits, "
-            f"{100 * (~converged).mean():.2f} % not converged")
+def lm_latency(case: RobotCase, target: Target) -> Measured:
+    """Median seconds of one single-target solve, the path and the peer alternating per target."""
+    from .adapters import IKSettings
+
+    path = _lm_path(case, target)
+    limits = target.options.get("limits", "check")
+    peer = case.adapter(target.peer)
+    method = _peer_method(case, target) or peer.ik_methods[0]
+    T, frames, settings = case.reachable.targets, case.reachable.frames, IKSettings()
+
+    def peer_call(i):
+        try:
+            peer.ik(T[i], frames[i], case.q0, settings, method)
+        except Exception:  # noqa: BLE001 - its failure is counted by peer_solves; here only the time
+            pass
+    times = alternating_calls({"fast": lambda i: path.lm_solve(frames[i], T[i:i + 1], case.q0, limits),
+                               "peer": peer_call}, case.sample)
+    return Measured(float(np.median(times["fast"])), float(np.median(times["peer"])),
+                    f"{len(case.sample)} targets, one call each, limits={limits}",
+                    f"ik() one call per target, method {method}", setting="1", workload="reachable",
+                    start_policy="nominal")
 
 
-def _judge(s: Setup, q, frame: str, target, tol: float) -> bool:
-    """Independent check: reference FK within tol (m and rad) and joints within limits (1e-6 rad)."""
-    from reference_impl.rotation import rotation_angle
-
-    s.robot.forward_kinematics(q)
-    T = s.robot.transform(frame)
-    lower, upper = s.robot.joint_limits
-    inside = bool(np.all(q >= lower - 1e-6) and np.all(q <= upper + 1e-6))
-    return (inside and np.linalg.norm(T[:3, 3] - target[:3, 3]) <= tol
-            and rotation_angle(T[:3, :3], target[:3, :3]) <= tol)
+MEASURES = {f.__name__: f for f in (fk_deviation, jacobian_deviation, fk_batch, jacobian_batch, single_call,
+                                      analytic_rate, analytic_round_trip, analytic_unreachable, lm_success, lm_time,
+                                      lm_latency)}
 
 
-# -- the step -------------------------------------------------------------------------------------------
-def evaluate_fast_targets(out_dir, quick: bool = False, seed: int | None = None,
-                          metadata: dict | None = None) -> pd.DataFrame:
-    """Measure every fast-path target side by side in this process; write
+# -- compile times ------------------------------------------------------------------------------------
+def compile_seconds(spec) -> dict[str, float]:
+    """Seconds of each numba kernel's first call, in a fresh Python process (this one may have
+    compiled them already): the reference_fast_numba adapter's compile_seconds for spec."""
+    import json
+    import subprocess
+
+    script = ("import json, sys; from robots import RobotSpec; from bench.adapters import make_adapter; "
+              "spec = RobotSpec.from_dict(json.loads(sys.stdin.read())); "
+              f"print(json.dumps(make_adapter({NUMBA!r}, spec).compile_seconds))")
+    done = subprocess.run([sys.executable, "-c", script], input=json.dumps(spec.to_dict()), capture_output=True,
+                          text=True, check=False, cwd=Path(__file__).resolve().parents[1])
+    if done.returncode != 0:
+        raise RuntimeError(f"measuring numba's compile times in a fresh process failed: {done.stderr[-2000:]}")
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def compile_rows(rows: Rows, case: RobotCase) -> None:
+    try:
+        case.adapter(NUMBA)
+    except Unavailable as exc:
+        rows.info(NUMBA, case.name, "compile", "compile_time", np.nan, "s", status=str(exc))
+        return
+    times = compile_seconds(case.spec)
+    for kernel, seconds in times.items():
+        rows.info(NUMBA, case.name, "compile", "compile_time", seconds, "s", method=kernel,
+                  note="first call in a fresh process (numba.njit, cache=False): once per process, outside every timing")
+    rows.info(NUMBA, case.name, "compile", "compile_time", sum(times.values()), "s", method="total",
+              note="every kernel above")
+
+
+# -- the step ------------------------------------------------------------------------------------------
+def evaluate_robot(case: RobotCase, targets: list[Target], progress=None) -> None:
+    """Every target on one robot, into case.rows."""
+    for n, target in enumerate(targets):
+        if progress is not None:
+            progress(n, len(targets), target.id)
+        judged = target.scope == "all" or case.legs_only
+        try:
+            measured = MEASURES[target.measure](case, target)
+        except Unavailable as exc:
+            case.rows.target_rows(target, case.name, None, status=str(exc))
+            continue
+        case.rows.target_rows(target, case.name, measured, judged=judged)
+    if progress is not None:
+        progress(len(targets), len(targets), "done")
+
+
+def selected_targets(targets: list[Target], libraries) -> tuple[list[Target], list[Target]]:
+    """(targets to measure, targets left out): a target runs when its path and peer are in
+    libraries, or its peer is not a registered adapter while every registered one is selected
+    (then its rows say "not available")."""
+    from .adapters import ADAPTERS
+
+    everything = set(ADAPTERS) <= set(libraries)
+    runs = lambda name: name in libraries or (name not in ADAPTERS and everything)  # noqa: E731
+    chosen = [t for t in targets if all(runs(name) for name in t.libraries)]
+    return chosen, [t for t in targets if t not in chosen]
+
+
+def evaluate_fast_targets(out_dir, robots, libraries, sizes: FastSizes = FastSizes(), seed: int | None = None,
+                          metadata: dict | None = None, stream=None, targets_file: Path = TARGETS_FILE) -> pd.DataFrame:
+    """Measure the targets of targets_file on every robot whose libraries are selected; write
     out_dir/fast_targets.csv (+ .meta.json) and out_dir/fast_targets.md; return the table."""
-    from bench.results import cpu_model, run_metadata, write_table
+    from .cli import DEFAULT_SEED, ProgressLine
+    from .results import run_metadata, write_summary
 
-    if seed is None:
-        from bench.cli import DEFAULT_SEED
-
-        seed = DEFAULT_SEED
-    budget = QUICK if quick else FULL
-    out = Path(out_dir)
-    started = time.perf_counter()
-    numba_imported_before = "numba" in sys.modules
-    t0 = time.perf_counter()
-    setup = Setup(seed, budget)
-    import_s = time.perf_counter() - t0
-    rows = Rows(cpu_model())
+    seed = DEFAULT_SEED if seed is None else seed
+    stream = stream or sys.stderr
+    targets, tables = load_targets(targets_file)
+    chosen, left_out = selected_targets(targets, libraries)
+    if left_out:
+        missing = sorted({name for t in left_out for name in t.libraries if name not in libraries})
+        print(f"[fast_targets] {len(left_out)} of {len(targets)} targets not run: their libraries are not selected "
+              f"({', '.join(missing)})", file=stream, flush=True)
+    started, rows = time.perf_counter(), Rows()
     with single_thread() as torch_threads:
-        if setup.nb is not None and not numba_imported_before:
-            rows.info("compile", "numba", "set-up incl. importing numba and generating the workloads", import_s, "s",
-                      "not in any timing")
-        compile_rows(rows, setup)
-        deviation_rows(rows, setup)
-        batched_rows(rows, setup)
-        single_call_rows(rows, setup)
-        analytic_rows(rows, setup)
-        lm_rows(rows, setup)
-    frame = rows.frame()
-    meta = dict(metadata or run_metadata(seed=seed, profile="quick" if quick else "full", step="fast_targets"))
-    meta.update({
-        "budget": budget.__dict__, "N": N, "frame": FRAME, "robot": ROBOT,
-        "threads": {"numba": "no parallel kernels (1 thread)", "torch_before": torch_threads, "torch_during": 1,
-                    "numpy_fast_paths": "no multithreaded BLAS calls"},
-        "numba": setup.numba_reason or "available", "elapsed_s": time.perf_counter() - started,
-    })
-    write_table(frame, out / "fast_targets.csv", meta)
-    (out / "fast_targets.md").write_text(markdown(frame, meta), encoding="utf-8")
+        for i, robot in enumerate(robots):
+            case = RobotCase(robot, sizes, seed, rows, tables.get("rtb", {}).get("methods", ()))
+            if i == 0 and NUMBA in libraries:
+                print(f"[fast_targets] numba compile times in a fresh process ({robot})", file=stream, flush=True)
+                compile_rows(rows, case)
+            progress = ProgressLine(f"fast_targets {robot}", stream)
+            evaluate_robot(case, chosen, progress)
+            progress.close()
+            print(f"[fast_targets] {robot}: {len(chosen)} targets in {time.perf_counter() - started:.0f} s",
+                  file=stream, flush=True)
+    frame = summary_frame(rows)
+    meta = dict(metadata or run_metadata(seed=seed, profile="", step="fast_targets"))
+    meta.update({"fast_sizes": sizes.__dict__, "robots": list(robots), "libraries": list(libraries),
+                 "targets_file": TARGETS_FILE.name, "targets_not_run": [t.id for t in left_out],
+                 "threads": {"numba": "no parallel kernels (1 thread)", "torch_before": torch_threads,
+                             "torch_during": 1, "numpy_fast_paths": "no multithreaded BLAS calls"},
+                 "elapsed_s": time.perf_counter() - started})
+    out = Path(out_dir)
+    write_summary(frame, out / "fast_targets.csv", meta)
+    from .results import atomic_write_text
+
+    atomic_write_text(out / "fast_targets.md", markdown(frame, meta))
     return frame
 
 
-TABLE_COLUMNS = {"target": "target", "path": "path", "metric": "metric", "value": "value", "peer": "peer",
-                 "peer_value": "peer value", "ratio": "ratio", "needed": "target ratio", "reached": "reached",
-                 "note": "note"}
+# -- markdown, from the CSV ---------------------------------------------------------------------------------
+def _fmt(value, unit="") -> str:
+    return "" if pd.isna(value) else f"{value:.4g}{' ' + unit if unit and unit != 'ratio' else ''}"
+
+
+def target_table(frame: pd.DataFrame) -> pd.DataFrame:
+    """One line per (robot, target) from the `<id>:<part>` rows of a fast_targets table."""
+    parts = frame[frame["metric"].str.contains(":", regex=False)].copy()
+    parts[["target", "part"]] = parts["metric"].str.rsplit(":", n=1, expand=True)
+    lines = []
+    for (robot, target), group in parts.groupby(["robot", "target"], sort=False):
+        row = {p: group[group["part"] == p].iloc[0] for p in PARTS if (group["part"] == p).any()}
+        value = row["value"]
+        if value["status"] != STATUS_OK:
+            shown, reached = value["status"], "not run"
+        else:
+            shown = _fmt(value["value"], value["unit"])
+            reached = ("info" if "reached" not in row else "yes" if row["reached"]["value"] == 1 else "NOT reached")
+        peer = row.get("peer_value")
+        lines.append({
+            "robot": robot, "target": target, "path": value["library"], "value": shown,
+            "peer": "" if peer is None else peer["library"],
+            "peer value": "" if peer is None else _fmt(peer["value"], peer["unit"]),
+            "ratio": _fmt(row["ratio"]["value"]) if "ratio" in row else "",
+            "needed": f"{row['needed']['note']} {_fmt(row['needed']['value'])}" if "needed" in row else "",
+            "reached": reached, "note": value["note"],
+        })
+    return pd.DataFrame(lines, columns=["robot", "target", "path", "value", "peer", "peer value", "ratio", "needed",
+                                        "reached", "note"])
+
+
+def _escaped(table: pd.DataFrame) -> str:
+    return table.map(lambda v: v.replace("|", "\\|") if isinstance(v, str) else v).to_markdown(index=False)
 
 
 def markdown(frame: pd.DataFrame, meta: dict, heading: str = "#") -> str:
-    """The target rows as a markdown table (pandas to_markdown), with the machine and the settings."""
-    judged = frame[frame["reached"].notna()]
-    fmt = lambda v: "" if pd.isna(v) else f"{v:.4g}"  # noqa: E731
-    table = pd.DataFrame({
-        "target": judged["target"], "path": judged["path"], "metric": judged["metric"],
-        "value": [f"{fmt(v)} {u}".strip() for v, u in zip(judged["reference_value"], judged["unit"].astype(object).fillna(""))],
-        "peer": judged["peer"].astype(object).fillna(""), "peer_value": judged["peer_value"].map(fmt),
-        "ratio": judged["ratio"].map(fmt),
-        "needed": [f"{c} {fmt(t)}" for c, t in zip(judged["comparison"], judged["threshold"])],
-        "reached": ["yes" if bool(r) else "NOT reached" for r in judged["reached"]],
-        "note": judged["note"].astype(object).fillna(""),
-    }).rename(columns=TABLE_COLUMNS)
-    table = table.map(lambda v: v.replace("|", "\\|") if isinstance(v, str) else v)  # keep the table intact
-    machine = meta.get("cpu", frame["machine"].iloc[0] if len(frame) else "")
-    lines = [
-        f"{heading} Fast-path targets (OP3 legs, float64)",
-        "",
-        f"Machine: {machine}, {meta.get('cpu_count', '')} cores; one thread everywhere "
-        f"(torch.set_num_threads(1)); {meta.get('utc_date', '')}; profile {meta.get('profile', '')}. "
-        "Regenerate: `python -m bench run` (step `fast_targets`).",
-        "",
-        table.to_markdown(index=False),
-        "",
-        "Compile times and other informational rows: fast_targets.csv (rows with an empty `reached`).",
-        "",
-    ]
+    """The targets per robot, then the informational rows, as markdown tables."""
+    table = target_table(frame)
+    info = frame[~frame["metric"].str.contains(":", regex=False)]
+    lines = [f"{heading} Fast-path targets", "",
+             f"Machine: {meta.get('cpu', '')}, {meta.get('cpu_count', '')} cores; one thread everywhere; "
+             f"{meta.get('utc_date', '')}; profile {meta.get('profile', '')}; sizes {meta.get('fast_sizes', '')}. "
+             "Thresholds: bench/fast_targets.toml; regenerate: `python -m bench fast_targets`.", ""]
+    if meta.get("targets_not_run"):
+        lines += [f"Not run (library not selected): {', '.join(meta['targets_not_run'])}.", ""]
+    for robot, rows in table.groupby("robot", sort=False):
+        lines += [f"{heading}# {robot}", "", _escaped(rows.drop(columns="robot")), ""]
+    if len(info):
+        shown = pd.DataFrame({
+            "robot": info["robot"], "library": info["library"], "operation": info["operation"],
+            "method": info["method"], "metric": info["metric"],
+            "value": [_fmt(v, u) if s == STATUS_OK else s for v, u, s in zip(info["value"], info["unit"], info["status"])],
+            "note": info["note"]})
+        lines += [f"{heading}# Informational rows", "", _escaped(shown), ""]
     return "\n".join(lines)
 
 
 def report_section(out_dir) -> str:
     """REPORT.md's section, rebuilt from fast_targets.csv and its metadata."""
-    from bench.results import read_metadata, read_table
+    from .results import read_metadata, read_table
 
     path = Path(out_dir) / "fast_targets.csv"
     if not path.is_file():
         return "## Fast-path targets\n\nNot run: `python -m bench fast_targets` writes fast_targets.csv.\n"
-    frame = read_table(path)
-    return markdown(frame, read_metadata(path), heading="##")
+    return markdown(read_table(path), read_metadata(path), heading="##")
 
 
 def run_step(ctx) -> list[Path]:
-    """The benchmark CLI's step: evaluate_fast_targets into ctx.out with the run's profile and seed."""
-    # The full repeat counts in both profiles: about a minute, and medians of 15 rounds are
-    # steadier on a shared machine than of 5.
-    evaluate_fast_targets(ctx.out, quick=False, seed=ctx.seed, metadata=ctx.metadata("fast_targets"))
+    """The benchmark CLI's step: every robot of the run, its libraries, the profile's sizes."""
+    evaluate_fast_targets(ctx.out, ctx.robots, ctx.libraries, FastSizes.from_profile(ctx.profile), seed=ctx.seed,
+                          metadata=ctx.metadata("fast_targets"), stream=ctx.progress_stream)
     out = Path(ctx.out)
     return [out / "fast_targets.csv", out / "fast_targets.md"]
