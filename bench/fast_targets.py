@@ -58,11 +58,10 @@ from .threads import single_thread
 from .timing.paired import alternating_calls, interleaved
 
 TARGETS_FILE = Path(__file__).with_name("fast_targets.toml")
-NUMBA, NUMPY = "reference_fast_numba", "reference_fast_numpy"
+NUMBA = "reference_fast_numba"
 PARTS = ("value", "peer_value", "ratio", "needed", "reached")
 DIRECTIONS = ("<=", ">=")
 LM_TOL = 1e-10  # m and rad: IKSettings' default, the suite's stopping rule for the LM targets
-NOT_SELECTED = "not run: library not selected"
 
 
 # -- the targets table ---------------------------------------------------------------------------
@@ -785,9 +784,11 @@ def selected_targets(targets: list[Target], libraries) -> tuple[list[Target], li
 
 
 def evaluate_fast_targets(out_dir, robots, libraries, sizes: FastSizes = FastSizes(), seed: int | None = None,
-                          metadata: dict | None = None, stream=None, targets_file: Path = TARGETS_FILE) -> pd.DataFrame:
+                          metadata: dict | None = None, stream=None, targets_file: Path = TARGETS_FILE,
+                          compile_times: bool = True) -> pd.DataFrame:
     """Measure the targets of targets_file on every robot whose libraries are selected; write
-    out_dir/fast_targets.csv (+ .meta.json) and out_dir/fast_targets.md; return the table."""
+    out_dir/fast_targets.csv (+ .meta.json) and out_dir/fast_targets.md; return the table.
+    compile_times: measure numba's first-call compile times in a fresh process (seconds to minutes)."""
     from .cli import DEFAULT_SEED, ProgressLine
     from .results import run_metadata, write_summary
 
@@ -803,7 +804,7 @@ def evaluate_fast_targets(out_dir, robots, libraries, sizes: FastSizes = FastSiz
     with single_thread() as torch_threads:
         for i, robot in enumerate(robots):
             case = RobotCase(robot, sizes, seed, rows, tables.get("rtb", {}).get("methods", ()))
-            if i == 0 and NUMBA in libraries:
+            if i == 0 and compile_times and NUMBA in libraries:
                 print(f"[fast_targets] numba compile times in a fresh process ({robot})", file=stream, flush=True)
                 compile_rows(rows, case)
             progress = ProgressLine(f"fast_targets {robot}", stream)

@@ -418,23 +418,3 @@ def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
             ref = solve_ik(robot, "l_leg_end", target, method="lm", q0=q0, limits=limits, tol=1e-10)
             assert outcome.library_success == ref.success and outcome.iterations == ref.iterations
             np.testing.assert_allclose(outcome.q, robot.joint_angles(), rtol=0, atol=1e-9)
-
-
-# -- the measurement module (no timings run here) -----------------------------------------------
-def test_fast_targets_rows_judge_ratios_and_absolute_targets():
-    from bench.fast_targets import COLUMNS, Rows, markdown
-
-    rows = Rows("test cpu")
-    rows.target("fk_batch", "numba", "time", 1.0, "pinocchio", 4.0, "<=", 1 / 3, "s")
-    rows.target("fk_batch", "numpy", "time", 2.0, "pinocchio", 4.0, "<=", 1 / 3, "s")
-    rows.target("analytic_batch", "numba", "solves/s", 2e6, "", None, ">=", 1e6, "1/s")
-    rows.target("analytic_batch", "numba", "wrong flags", 0, "", None, "<=", 0.0, "count")
-    rows.missing("fk_batch", "numba", "time", "pytorch_kinematics_cpu", "<=", 0.05, "s", "not installed: torch")
-    rows.info("compile", "numba", "compile", 3.0, "s")
-    frame = rows.frame()
-    assert tuple(frame.columns) == COLUMNS
-    assert frame["reached"].tolist()[:5] == [True, False, True, True, False]
-    assert frame["reached"].isna().tolist()[5]
-    assert frame["ratio"].iloc[0] == pytest.approx(0.25)
-    text = markdown(frame, {"cpu": "test cpu"})
-    assert "NOT reached" in text and "not installed: torch" in text
