@@ -55,6 +55,7 @@ class Profile:
     fast_configs: int = 10_000  # fast_targets: N configurations and reachable targets
     fast_repeats: int = 15  # fast_targets: rounds of each paired timing
     fast_peer_targets: int = 500  # fast_targets: targets the slow peers' IK solves one by one
+    fast_compile_times: bool = True  # fast_targets: measure numba's compile times in a fresh process
 
     @property
     def quick(self) -> bool:

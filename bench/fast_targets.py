@@ -53,6 +53,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from .adapters.base import IKSettings
 from .results import STATUS_OK, summary_frame, summary_row
 from .threads import single_thread
 from .timing.paired import alternating_calls, interleaved
@@ -61,7 +62,9 @@ TARGETS_FILE = Path(__file__).with_name("fast_targets.toml")
 NUMBA = "reference_fast_numba"
 PARTS = ("value", "peer_value", "ratio", "needed", "reached")
 DIRECTIONS = ("<=", ">=")
-LM_TOL = 1e-10  # m and rad: IKSettings' default, the suite's stopping rule for the LM targets
+# The LM targets' stopping rule: the suite's default IKSettings (its tolerance in m and rad, its max_iter)
+LM_TOL = min(IKSettings().position_tol, IKSettings().rotation_tol)
+LM_MAX_ITER = IKSettings().max_iter
 
 
 # -- the targets table ---------------------------------------------------------------------------
@@ -158,9 +161,9 @@ class Rows(list):
     """The long-schema rows of the step: target rows (`target_rows`) and informational rows (`info`)."""
 
     def info(self, library, robot, operation, metric, value, unit, *, status=STATUS_OK, **keys):
-        from .results import adapter_library_version
+        from .results import adapter_library_version, distribution_versions
 
-        version = _version("numpy") if library == "numpy" else adapter_library_version(library)
+        version = distribution_versions(("numpy",))["numpy"] if library == "numpy" else adapter_library_version(library)
         self.append(summary_row(library=library, library_version=version, robot=robot, operation=operation,
                                 metric=metric, value=value, unit=unit, status=status, **keys))
 
@@ -197,15 +200,6 @@ class Rows(list):
 def _method(target: Target) -> str:
     """The method column: the target's options, e.g. "frames=soles" or "limits=fallback, restarts=30"."""
     return ", ".join(f"{k}={v}" for k, v in sorted(target.options.items()))
-
-
-def _version(distribution: str) -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version(distribution)
-    except PackageNotFoundError:
-        return "not installed"
 
 
 @dataclass
@@ -247,17 +241,16 @@ class RobotCase:
         """The adapter `name` for this robot (bench.adapters.make_adapter, built once), or
         Unavailable with the reason: its AdapterUnavailable, or "not available" for a name
         the registry does not hold."""
-        from .adapters import AdapterUnavailable, make_adapter
+        from .adapters import ADAPTERS, AdapterUnavailable, make_adapter
 
         if name not in self._adapters:
-            try:
-                self._adapters[name] = make_adapter(name, self.spec)
-            except AdapterUnavailable as exc:
-                self._adapters[name] = Unavailable(str(exc))
-            except ValueError as exc:
-                if "unknown adapter" not in str(exc):
-                    raise
+            if name not in ADAPTERS:
                 self._adapters[name] = Unavailable(f"not available: no adapter {name!r} in this installation")
+            else:
+                try:
+                    self._adapters[name] = make_adapter(name, self.spec)
+                except AdapterUnavailable as exc:
+                    self._adapters[name] = Unavailable(str(exc))
         adapter = self._adapters[name]
         if isinstance(adapter, Unavailable):
             raise adapter
@@ -297,11 +290,10 @@ class RobotCase:
         n = min(self.sizes.peer_targets, self.sizes.configs)
         return np.unique(np.linspace(0, self.sizes.configs - 1, n).astype(int))
 
-    def by_foot(self, workload, index=None):
+    def by_foot(self, workload):
         """[(frame, side, row indices)] of a target workload (targets alternate feet)."""
         frames = np.array(workload.frames)
-        index = np.arange(len(frames)) if index is None else np.asarray(index)
-        return [(foot, side, index[frames[index] == foot]) for side, foot in self.spec.feet.items()]
+        return [(foot, side, np.flatnonzero(frames == foot)) for side, foot in self.spec.feet.items()]
 
     def once(self, key, compute):
         """compute() the first time key is asked for on this robot, the stored result after."""
@@ -329,7 +321,7 @@ class FastPath:
 
     def lm_solve(self, foot: str, targets, q0, limits: str, restarts: int = 0, seed: int = 0):
         """The batched LM of this path on targets of one foot (LMBatchResult)."""
-        options = dict(tol=LM_TOL, max_iter=100, limits=limits)
+        options = dict(tol=LM_TOL, max_iter=LM_MAX_ITER, limits=limits)
         if restarts:
             result, _ = self.fast.lm_batch.with_restarts(self.lm, self.layout, foot, targets, q0, restarts, seed=seed,
                                                          **options)
@@ -600,7 +592,6 @@ def peer_solves(case: RobotCase, peer: str, method: str | None):
     """(success (n,), seconds (n,), note) of the peer's ik() with method (None: its first
     ik_methods) on case.sample from the nominal posture, one call per target, judged by
     bench.ik_protocol.judge at LM_TOL (stored per robot)."""
-    from .adapters import IKSettings
     from .ik_protocol import ToleranceProfile, judge as independent_check
 
     def solve():
@@ -680,24 +671,23 @@ def _other_samples(case: RobotCase, target: Target) -> str:
 
 
 def lm_time(case: RobotCase, target: Target) -> Measured:
-    """Seconds per target of the batched LM over every reachable target, against the peer's
-    median single solve on its sample."""
+    """Seconds per target of the batched LM on the peer's sample of targets (both feet, one
+    call per foot), against the peer's median single solve on the same targets."""
     path = _lm_path(case, target)
     limits, restarts = target.options.get("limits", "check"), int(target.options.get("restarts", 0))
-    T, N = case.reachable.targets, case.sizes.configs
-    feet = case.by_foot(case.reachable)
-    batch = lambda: [path.lm_solve(foot, T[idx], case.q0, limits, restarts, case.seed) for foot, _, idx in feet]  # noqa: E731
+    T, frames, sample = case.reachable.targets, np.array(case.reachable.frames), case.sample
+    feet = [(foot, sample[frames[sample] == foot]) for foot in case.soles]
+    batch = lambda: [path.lm_solve(foot, T[idx], case.q0, limits, restarts, case.seed) for foot, idx in feet]  # noqa: E731
     t = interleaved({"lm": batch}, case.sizes.lm_repeats)["lm"]
     method = _peer_method(case, target)
     _, times, peer_note = peer_solves(case, target.peer, method)
-    return Measured(t / N, float(np.median(times)), f"batched over {N} targets, limits={limits}, median of "
-                    f"{case.sizes.lm_repeats} runs", "median solve; " + peer_note, setting=str(N),
-                    workload="reachable", start_policy="nominal")
+    return Measured(t / len(sample), float(np.median(times)), f"batched over the peer's {len(sample)} targets, "
+                    f"limits={limits}, median of {case.sizes.lm_repeats} runs", "median solve; " + peer_note,
+                    setting=str(len(sample)), workload="reachable", start_policy="nominal")
 
 
 def lm_latency(case: RobotCase, target: Target) -> Measured:
     """Median seconds of one single-target solve, the path and the peer alternating per target."""
-    from .adapters import IKSettings
 
     path = _lm_path(case, target)
     limits = target.options.get("limits", "check")
@@ -888,15 +878,22 @@ def report_section(out_dir) -> str:
     """REPORT.md's section, rebuilt from fast_targets.csv and its metadata."""
     from .results import read_metadata, read_table
 
+    from .results import SUMMARY_COLUMNS
+
     path = Path(out_dir) / "fast_targets.csv"
     if not path.is_file():
         return "## Fast-path targets\n\nNot run: `python -m bench fast_targets` writes fast_targets.csv.\n"
-    return markdown(read_table(path), read_metadata(path), heading="##")
+    frame = read_table(path)
+    if tuple(frame.columns) != SUMMARY_COLUMNS:
+        return (f"## Fast-path targets\n\n{path.name} is not in the long schema (written by an older version of "
+                "the step): `python -m bench fast_targets` rewrites it.\n")
+    return markdown(frame, read_metadata(path), heading="##")
 
 
 def run_step(ctx) -> list[Path]:
     """The benchmark CLI's step: every robot of the run, its libraries, the profile's sizes."""
     evaluate_fast_targets(ctx.out, ctx.robots, ctx.libraries, FastSizes.from_profile(ctx.profile), seed=ctx.seed,
-                          metadata=ctx.metadata("fast_targets"), stream=ctx.progress_stream)
+                          metadata=ctx.metadata("fast_targets"), stream=ctx.progress_stream,
+                          compile_times=ctx.profile.fast_compile_times)
     out = Path(ctx.out)
     return [out / "fast_targets.csv", out / "fast_targets.md"]

@@ -93,6 +93,28 @@ def test_sizes_come_from_the_profile():
     assert (sizes.configs, sizes.repeats, sizes.peer_targets, sizes.check_configs) == (30, 2, 5, 30)
 
 
+def test_run_step_takes_robots_libraries_and_sizes_from_the_run(tmp_path):
+    """run_step: the context's robots and libraries, the profile's sizes, both files written."""
+    from dataclasses import replace
+
+    from bench.cli import PROFILES, RunContext
+
+    profile = replace(PROFILES["quick"], fast_configs=12, fast_repeats=1, fast_peer_targets=3, fast_compile_times=False)
+    ctx = RunContext(out=tmp_path, profile=profile, robots=("op3",), libraries=("reference_fast_numpy", "pinocchio"),
+                     seed=SEED, progress_stream=io.StringIO())
+    csv, md = ft.run_step(ctx)
+    frame = read_table(csv)
+    assert set(frame["robot"]) == {"op3"} and set(frame["library"]) <= {"reference_fast_numpy", "pinocchio", "numpy"}
+    assert set(frame.loc[frame["metric"] == "fk_equal_numpy:value", "setting"]) == {"12"}
+    assert md.read_text(encoding="utf-8").startswith("# Fast-path targets")
+
+
+def test_report_section_of_an_old_table_says_to_rerun(tmp_path):
+    """A fast_targets.csv in the earlier wide layout gets a line saying how to rewrite it, not a traceback."""
+    (tmp_path / "fast_targets.csv").write_text("target,path,metric,reference_value\nfk,numba,t,1\n")
+    assert "rewrites it" in ft.report_section(tmp_path)
+
+
 # -- the paired timing harness -----------------------------------------------------------------------------
 def test_paired_alternates_each_fast_path_with_one_peer_only():
     """paired: each (fast, peer) pair runs alone, one warm-up each, then the two in turn."""
