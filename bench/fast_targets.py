@@ -825,7 +825,8 @@ def _fmt(value, unit="") -> str:
 def target_table(frame: pd.DataFrame) -> pd.DataFrame:
     """One line per (robot, target) from the `<id>:<part>` rows of a fast_targets table."""
     parts = frame[frame["metric"].str.contains(":", regex=False)].copy()
-    parts[["target", "part"]] = parts["metric"].str.rsplit(":", n=1, expand=True)
+    parts["target"] = parts["metric"].str.rsplit(":", n=1).str[0]
+    parts["part"] = parts["metric"].str.rsplit(":", n=1).str[-1]
     lines = []
     for (robot, target), group in parts.groupby(["robot", "target"], sort=False):
         row = {p: group[group["part"] == p].iloc[0] for p in PARTS if (group["part"] == p).any()}
@@ -862,6 +863,9 @@ def markdown(frame: pd.DataFrame, meta: dict, heading: str = "#") -> str:
              "Thresholds: bench/fast_targets.toml; regenerate: `python -m bench fast_targets`.", ""]
     if meta.get("targets_not_run"):
         lines += [f"Not run (library not selected): {', '.join(meta['targets_not_run'])}.", ""]
+    if table.empty:
+        lines += ["No target was measured: every target needs a fast path (reference_fast_numba or "
+                  "reference_fast_numpy) among the selected libraries.", ""]
     for robot, rows in table.groupby("robot", sort=False):
         lines += [f"{heading}# {robot}", "", _escaped(rows.drop(columns="robot")), ""]
     if len(info):

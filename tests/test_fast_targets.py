@@ -115,6 +115,12 @@ def test_report_section_of_an_old_table_says_to_rerun(tmp_path):
     assert "rewrites it" in ft.report_section(tmp_path)
 
 
+def test_markdown_without_any_target_says_why():
+    """A run whose libraries hold no fast path renders a line saying so, not an empty table or a traceback."""
+    text = ft.markdown(ft.summary_frame([]), {"targets_not_run": ["fk_equal_numpy"]})
+    assert "No target was measured" in text and "fk_equal_numpy" in text
+
+
 # -- the paired timing harness -----------------------------------------------------------------------------
 def test_paired_alternates_each_fast_path_with_one_peer_only():
     """paired: each (fast, peer) pair runs alone, one warm-up each, then the two in turn."""
