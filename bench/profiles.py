@@ -30,8 +30,10 @@ class Profile:
     timing_max_rounds: int
     batch_sizes: tuple[int, ...]
     lecture_quick: bool  # the lecture experiments at their short sizes
-    fast_targets_n: int  # configurations / targets of the fast-path targets
-    fast_targets_repeats: int  # paired rounds of each fast-path timing
+    fast_configs: int  # fast_targets: N configurations and reachable targets
+    fast_repeats: int  # fast_targets: rounds of each paired timing
+    fast_peer_targets: int  # fast_targets: targets the slow peers' IK solves one by one
+    fast_compile_times: bool  # fast_targets: measure numba's compile times in a fresh process
     ik_runs_file: str = "ik_runs.csv"
 
     def ik_sizes(self) -> dict[str, int]:
