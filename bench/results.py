@@ -3,8 +3,12 @@
 Every summary table (timing.csv, ik_summary.csv) has the columns of
 SUMMARY_COLUMNS (documented in bench/SCHEMA.md); the per-solve table
 ik_runs.csv and conformance.csv have their own columns. Each CSV gets a
-sidecar `<name>.meta.json` with the run metadata (UTC date, CPU, Python,
-git commit, seed, profile, library versions, command line).
+sidecar `<name>.meta.json` with the run metadata (UTC date, machine, CPU,
+Python, git commit, seed, profile, library versions, command line).
+
+Every table is written with a last column `machine` (MACHINE_COLUMN): the
+machine that produced the row, from the metadata, so that rows of several
+machines keep their origin when runs or shards are merged (bench/merge.py).
 
 Writes are atomic: the text goes to a temporary file in `<out>/.tmp/` (same
 file system) and is moved over the target with os.replace, so an
@@ -42,6 +46,8 @@ SUMMARY_COLUMNS = (
     "status",  # "ok", or why there is no value: "not run: no GPU", "not installed", "error: ..."
     "note",  # free text, e.g. "python loop" / "native batch"
 )
+MACHINE_COLUMN = "machine"  # appended by write_table: who produced the row (machine_name)
+MACHINE_ENV_VAR = "BENCH_MACHINE"  # a name for this machine (default: its host name), as asv names machines
 STATUS_OK = "ok"
 UNITS = ("s", "%", "m", "rad", "count", "ratio", "")
 
@@ -103,8 +109,8 @@ def summary_frame(rows: list[dict]) -> pd.DataFrame:
 
 
 def validate_summary(frame: pd.DataFrame) -> None:
-    """Raise ValueError unless frame follows the long schema."""
-    if tuple(frame.columns) != SUMMARY_COLUMNS:
+    """Raise ValueError unless frame follows the long schema (the machine column after it allowed)."""
+    if tuple(frame.columns) not in (SUMMARY_COLUMNS, SUMMARY_COLUMNS + (MACHINE_COLUMN,)):
         raise ValueError(f"summary columns {list(frame.columns)} != schema {list(SUMMARY_COLUMNS)}")
     if len(frame) == 0:
         return
@@ -137,6 +143,16 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or platform.machine() or "unknown"
+
+
+def machine_name() -> str:
+    """This machine's name in results: $BENCH_MACHINE if set, else the host name."""
+    return os.environ.get(MACHINE_ENV_VAR, "").strip() or platform.node() or "unknown"
+
+
+def machine_of(meta: dict) -> str:
+    """The machine a results file's metadata names (older files: pytest-benchmark's node, else the CPU)."""
+    return str(meta.get("machine") or meta.get("machine_info", {}).get("node") or meta.get("cpu") or "unknown")
 
 
 def git_commit(repo: Path | None = None) -> str:
@@ -187,6 +203,7 @@ def run_metadata(*, seed: int | None, profile: str, step: str, extra: dict | Non
     meta = {
         "step": step,
         "utc_date": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+        "machine": machine_name(),
         "cpu": cpu_model(),
         "cpu_count": os.cpu_count(),
         "platform": platform.platform(),
@@ -257,10 +274,12 @@ def metadata_path(csv_path: Path) -> Path:
 
 def write_table(frame: pd.DataFrame, path: Path, metadata: dict, float_format: str = "%.17g") -> Path:
     """Write a CSV (gzip-compressed when path ends in .gz) and its metadata sidecar,
-    each atomically (sidecar first). float_format %.17g keeps every double exactly."""
+    each atomically (sidecar first). float_format %.17g keeps every double exactly.
+    The CSV gets the machine column (with_machine)."""
     path = Path(path)
     atomic_write_text(metadata_path(path), json.dumps(_jsonable(metadata), indent=2) + "\n")
-    text = frame.to_csv(index=False, float_format=float_format)
+    text = with_machine(frame, metadata.get("machine") or machine_name()).to_csv(index=False,
+                                                                                 float_format=float_format)
     if path.suffix == ".gz":
         return atomic_write_bytes(path, gzip.compress(text.encode("utf-8"), mtime=0))
     return atomic_write_text(path, text)
@@ -272,12 +291,22 @@ def write_summary(frame: pd.DataFrame, path: Path, metadata: dict) -> Path:
     return write_table(frame, path, metadata)
 
 
+def with_machine(frame: pd.DataFrame, machine: str) -> pd.DataFrame:
+    """frame with MACHINE_COLUMN last; rows that already name a machine (merged runs) keep it."""
+    if MACHINE_COLUMN not in frame.columns:
+        return frame.assign(**{MACHINE_COLUMN: machine})
+    named = frame[MACHINE_COLUMN].fillna("").astype(str)
+    rest = frame.drop(columns=MACHINE_COLUMN)
+    return rest.assign(**{MACHINE_COLUMN: named.where(named != "", machine)})
+
+
 def read_table(path: Path, text_columns=None) -> pd.DataFrame:
     """A results CSV; text columns (the schema's, or those given) read as str with "" for empty."""
     header = pd.read_csv(path, nrows=0).columns
     if text_columns is None:
-        text_columns = [c for c in SUMMARY_COLUMNS if c != "value"] if tuple(header) == SUMMARY_COLUMNS else []
-    dtypes = {c: str for c in text_columns if c in header}
+        long = tuple(header) in (SUMMARY_COLUMNS, SUMMARY_COLUMNS + (MACHINE_COLUMN,))
+        text_columns = [c for c in SUMMARY_COLUMNS if c != "value"] if long else []
+    dtypes = {c: str for c in [*text_columns, MACHINE_COLUMN] if c in header}
     numeric_na = {c: [""] for c in header if c not in dtypes}
     return pd.read_csv(path, dtype=dtypes, keep_default_na=False, na_values=numeric_na)
 
@@ -286,6 +315,13 @@ def read_metadata(path: Path) -> dict:
     """The sidecar of a results CSV ({} when missing)."""
     meta = metadata_path(path)
     return json.loads(meta.read_text(encoding="utf-8")) if meta.is_file() else {}
+
+
+def read_with_machine(path: Path, text_columns=None) -> tuple[pd.DataFrame, dict]:
+    """(read_table, read_metadata) of a results CSV, the machine column filled from the
+    metadata where the file has none (files written before the column existed)."""
+    meta = read_metadata(path)
+    return with_machine(read_table(path, text_columns), machine_of(meta)), meta
 
 
 def _jsonable(value):

@@ -173,3 +173,22 @@ def test_git_commit_is_dirty_for_code_changes_not_for_results(tmp_path):
     assert git_commit(tmp_path) == clean
     (tmp_path / "code.py").write_text("x = 2\n")
     assert git_commit(tmp_path) == clean + "+dirty"
+
+
+def test_every_table_gets_the_machine_that_wrote_it(tmp_path, monkeypatch):
+    """write_table appends a machine column from the metadata ($BENCH_MACHINE or the host name);
+    rows that already name a machine (merged runs) keep it; older files get it from their sidecar."""
+    monkeypatch.setenv(results.MACHINE_ENV_VAR, "lab-node-3")
+    meta = run_metadata(seed=1, profile="quick", step="t")
+    assert meta["machine"] == "lab-node-3"
+    frame = summary_frame([summary_row(**ROW, value=1.0), summary_row(**ROW, value=2.0, setting=100)])
+    back = read_table(write_summary(frame, tmp_path / "timing.csv", meta))
+    assert list(back.columns) == [*SUMMARY_COLUMNS, results.MACHINE_COLUMN]
+    assert back[results.MACHINE_COLUMN].tolist() == ["lab-node-3", "lab-node-3"]
+    merged = back.assign(machine=["node-a", ""])
+    again = read_table(write_summary(merged, tmp_path / "merged.csv", {"machine": "node-b"}))
+    assert again[results.MACHINE_COLUMN].tolist() == ["node-a", "node-b"]
+    (tmp_path / "old.csv").write_text(frame.to_csv(index=False))  # written before the column existed
+    atomic_write_text(metadata_path(tmp_path / "old.csv"), json.dumps({"cpu": "x", "machine_info": {"node": "vm"}}))
+    old, _ = results.read_with_machine(tmp_path / "old.csv")
+    assert old[results.MACHINE_COLUMN].tolist() == ["vm", "vm"]
