@@ -3,6 +3,9 @@
     python -m bench run [--full] [--robots op3 ...] [--libraries pinocchio ...] [--out results]
     python -m bench report [--out results]
     python -m bench conformance | timing | ik | lecture  [same options]   (one step)
+    python -m bench run --shard K/N ...     (this machine's share of the run, bench/shard.py)
+    python -m bench compare [OLD] [NEW]     (two results folders; OLD: the committed results)
+    python -m bench merge A B ... --out C   (runs or shards into one results folder)
 
 `run` does every step of STEPS in order; a step that fails is reported and
 the others still run (exit status 1). Each step prints its elapsed time; the
@@ -111,6 +114,7 @@ class RunContext:
     seed: int
     resume: bool = False
     robots_given: bool = False  # --robots on the command line overrides the profile's per-step robots
+    shard: object = None  # bench.shard.Shard: this machine's share of the cells; None = all
     progress_stream: object = field(default_factory=lambda: sys.stderr, repr=False)
 
     def robots_for(self, per_step: tuple[str, ...] | None) -> tuple[str, ...]:
@@ -121,8 +125,9 @@ class RunContext:
     def metadata(self, step: str, **extra) -> dict:
         from .results import run_metadata
 
+        shard = {"shard": str(self.shard)} if self.shard else {}
         return run_metadata(seed=self.seed, profile=self.profile.name, step=step,
-                            extra={"robots": list(self.robots), "libraries": list(self.libraries), **extra})
+                            extra={"robots": list(self.robots), "libraries": list(self.libraries), **shard, **extra})
 
 
 class ProgressLine:
@@ -167,7 +172,9 @@ def step_conformance(ctx: RunContext) -> list[Path]:
     for robot in ctx.robots:
         spec = get_robot_spec(robot)
         Q = generate(WorkloadSpec("random_configs", robot, ctx.profile.conformance_configs, ctx.seed)).q
-        tables.append(run_conformance(spec, list(ctx.libraries), Q, list(spec.feet.values())))
+        owned = ctx.shard.libraries(robot, ctx.libraries) if ctx.shard else ctx.libraries
+        tables.append(run_conformance(spec, list(ctx.libraries), Q, list(spec.feet.values()),
+                                      keep_pair=lambda a, b, owned=owned: a in owned))
         print(f"[conformance] {robot}: {len(Q)} configurations, {len(tables[-1])} rows", file=ctx.progress_stream)
     path = ctx.out / "conformance.csv"
     write_table(pd.concat(tables, ignore_index=True), path,
@@ -180,7 +187,7 @@ def step_timing(ctx: RunContext) -> list[Path]:
     from .results import atomic_write_text, write_summary
     from .threads import THREADS
     from .timing.config import ENV_VAR, TimingConfig
-    from .timing_results import load_timing, machine_info
+    from .timing_results import load_timing, machine_info, timing_frame
 
     robots = ctx.robots_for(ctx.profile.timing_robots)
     work = ctx.out / ".tmp-timing"
@@ -192,7 +199,12 @@ def step_timing(ctx: RunContext) -> list[Path]:
         robots=robots, libraries=ctx.libraries, batch_sizes=ctx.profile.batch_sizes,
         budget_s=ctx.profile.timing_budget_s, min_rounds=ctx.profile.timing_min_rounds,
         max_rounds=ctx.profile.timing_max_rounds, seed=ctx.seed, status_file=str(status),
+        cells=tuple((r, lib) for r in robots for lib in ctx.shard.libraries(r, ctx.libraries)) if ctx.shard else None,
     )
+    if config.cells == ():  # a shard without timing cells: an empty table, no pytest run
+        work.rmdir()
+        return [write_summary(timing_frame({}), ctx.out / "timing.csv",
+                              ctx.metadata("timing", timing_config=json.loads(config.to_env())))]
     command = [
         sys.executable, "-m", "pytest", "bench/timing", "-p", "no:cacheprovider",
         "-o", "python_files=bench_*.py", "--benchmark-disable-gc", f"--benchmark-json={raw}",
@@ -246,8 +258,11 @@ def step_ik(ctx: RunContext) -> list[Path]:
                          for family in TARGET_FAMILIES]
             libraries = {name: (lambda name=name, robot=robot: make_adapter(name, robot)) for name in ctx.libraries}
             progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
+            keep = ctx.shard.ik_groups(robot, ctx.libraries, TARGET_FAMILIES, START_POLICIES,
+                                       settings.profiles) if ctx.shard else None
             runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,
-                                           progress=progress, previous=previous, on_group_done=save_group)
+                                           progress=progress, previous=previous, on_group_done=save_group,
+                                           keep=keep)
             progress.close()
             finished.append(runs)
             status_rows += status
@@ -323,6 +338,9 @@ def run_steps(ctx: RunContext, steps) -> int:
         start = time.perf_counter()
         print(f"== {step.name}: {step.help}", file=ctx.progress_stream, flush=True)
         function = _resolve(step)
+        if ctx.shard and not ctx.shard.runs_step(step.name):
+            print(f"== {step.name}: not in shard {ctx.shard} (one cell, another shard's)", file=ctx.progress_stream)
+            continue
         if function is None:
             print(f"== {step.name}: skipped ({step.target} not available yet)", file=ctx.progress_stream)
             continue
@@ -360,11 +378,42 @@ def _parser() -> argparse.ArgumentParser:
                         "unavailable ones give 'not run' rows)")
     common.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"workload seed (default {DEFAULT_SEED})")
     common.add_argument("--resume", action="store_true", help="ik: reuse finished groups of an interrupted run")
+    common.add_argument("--shard", metavar="K/N", help="run shard K of N of the run's cells (merge the N "
+                        "folders with `merge`; bench/shard.py)")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("run", parents=[common], help="every step: " + ", ".join(s.name for s in STEPS))
     for step in STEPS:
         sub.add_parser(step.name, parents=[common], help=step.help)
+    _add_compare_merge(sub)
     return parser
+
+
+def _add_compare_merge(sub) -> None:
+    from .compare import DEFAULT_FACTOR
+
+    compare = sub.add_parser("compare", help="compare two results folders (OLD default: results/ at git HEAD)")
+    compare.add_argument("folders", nargs="*", type=Path, metavar="[OLD] NEW",
+                         help="NEW alone: compared with the committed results; none: ./results with them")
+    compare.add_argument("--rev", default="HEAD", help="git revision whose results/ is OLD when OLD is not given")
+    compare.add_argument("--factor", type=float, default=DEFAULT_FACTOR,
+                         help=f"a time or deviation changes beyond this ratio (default {DEFAULT_FACTOR})")
+    compare.add_argument("--out", type=Path, help="where compare.md/.csv go (default: NEW/compare)")
+    compare.add_argument("--fail-on-regression", action="store_true",
+                         help="exit status 1 when a case got slower or less accurate beyond the noise")
+    merge = sub.add_parser("merge", help="merge runs or shards into one results folder and rebuild the report")
+    merge.add_argument("folders", nargs="+", type=Path, metavar="FOLDER", help="results folders of runs or shards")
+    merge.add_argument("--out", type=Path, required=True, help="the merged results folder (new or empty)")
+
+
+def _compare_or_merge(args) -> int:
+    if args.command == "compare":
+        from .compare import main_compare
+
+        return main_compare(args.folders, rev=args.rev, factor=args.factor, out=args.out,
+                            fail_on_regression=args.fail_on_regression)
+    from .merge import main_merge
+
+    return main_merge(args.folders, args.out)
 
 
 def _context(args) -> RunContext:
@@ -384,16 +433,29 @@ def _context(args) -> RunContext:
         seed=args.seed,
         resume=args.resume,
         robots_given=bool(args.robots),
+        shard=_shard(args.shard),
     )
+
+
+def _shard(text):
+    """--shard K/N → bench.shard.Shard (None without the flag); a malformed value stops the run."""
+    from .shard import parse_shard
+
+    try:
+        return parse_shard(text)
+    except ValueError as exc:
+        raise SystemExit(str(exc)) from None
 
 
 def main(argv=None) -> int:
     args = _parser().parse_args(argv)
+    if args.command in ("compare", "merge"):
+        return _compare_or_merge(args)
     ctx = _context(args)
     ctx.out.mkdir(parents=True, exist_ok=True)
     steps = STEPS if args.command == "run" else [s for s in STEPS if s.name == args.command]
-    print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, seed {ctx.seed}, out {ctx.out}",
-          file=ctx.progress_stream)
+    print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, seed {ctx.seed}, out {ctx.out}"
+          + (f", shard {ctx.shard}" if ctx.shard else ""), file=ctx.progress_stream)
     try:
         return run_steps(ctx, steps)
     except KeyboardInterrupt:

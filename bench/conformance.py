@@ -102,7 +102,7 @@ _SOURCE = {"position": "pose", "rotation": "pose", "jacobian": "jacobian", "tota
            "com": "com"}
 
 
-def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str]) -> pd.DataFrame:
+def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str], keep_pair=None) -> pd.DataFrame:
     """Compare every pair of adapters on configurations Q; one long table.
 
     Parameters
@@ -115,6 +115,9 @@ def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str]) -> pd.Da
     Q : (N, n) configurations in the reference joint order (reference_impl's joint_names).
     frames : frame (link) names; poses are compared over every (configuration, frame),
         Jacobians per (configuration, frame).
+    keep_pair : keep_pair(name_a, name_b) → whether this run compares the pair (a shard's
+        share, bench/shard.py); None compares every pair. Only the adapters of kept pairs are
+        made and evaluated.
 
     Returns
     -------
@@ -131,11 +134,15 @@ def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str]) -> pd.Da
     joint_names = reference_joint_names(spec)
     Q = as_batch(Q, len(joint_names))
     frames = frame_list(frames)
-    entries = _resolve(spec, adapters)
+    names = [entry.name if isinstance(entry, Adapter) else entry for entry in adapters]
+    pairs = [(a, b) for a, b in combinations(range(len(names)), 2)
+             if keep_pair is None or keep_pair(names[a], names[b])]
+    needed = sorted({i for pair in pairs for i in pair})
+    entries = dict(zip(needed, _resolve(spec, [adapters[i] for i in needed])))
     results = {name: (_results(adapter, Q, frames, joint_names) if adapter is not None else None)
-               for name, adapter, _ in entries}
+               for name, adapter, _ in entries.values()}
     rows = []
-    for (name_a, ad_a, why_a), (name_b, ad_b, why_b) in combinations(entries, 2):
+    for (name_a, ad_a, why_a), (name_b, ad_b, why_b) in ((entries[a], entries[b]) for a, b in pairs):
         for quantity, unit in QUANTITIES.items():
             got = [results[name][_SOURCE[quantity]] if results[name] is not None else _Missing(why)
                    for name, why in ((name_a, why_a), (name_b, why_b))]

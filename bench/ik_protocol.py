@@ -353,6 +353,7 @@ def run_ik_protocol(
     progress: Progress | None = None,
     previous: pd.DataFrame | None = None,
     on_group_done: Callable[[list[dict]], None] | None = None,
+    keep: Callable[[dict], bool] | None = None,
 ) -> tuple[pd.DataFrame, list[dict]]:
     """Run every library/method on every workload, start policy and profile.
 
@@ -361,7 +362,9 @@ def run_ik_protocol(
     libraries that could not run). previous: rows of an earlier run to resume
     from (complete groups with the same GROUP_KEY are reused, not solved
     again); on_group_done(rows of the group) is called after each newly solved
-    group (checkpoints).
+    group (checkpoints). keep: this run's share of the cells (a shard, bench/shard.py):
+    keep(group keys) says whether a group is solved here, keep({"library", "robot"})
+    whether the library's status rows are recorded here; None keeps everything.
     """
     done: dict[tuple, dict[int, dict]] = {}
     if previous is not None and len(previous):
@@ -372,20 +375,25 @@ def run_ik_protocol(
               for policy in start_policies for w in workloads}
     groups = [(w, policy, TOLERANCE_PROFILES[p]) for w in workloads for policy in start_policies
               for p in settings.profiles]
-    total = sum(len(w) for w, _, _ in groups)
     rows: list[dict] = []
     status_rows: list[dict] = []
+    keep = keep or (lambda keys: True)
     for name, factory in libraries.items():
-        runner = _open_runner(name, factory, settings, robot_name, status_rows)
+        owned = keep({"library": name, "robot": robot_name})  # its status rows are recorded here
+        runner = _open_runner(name, factory, settings, robot_name, status_rows if owned else [])
         if runner is None:
             continue
         try:
             methods = tuple(getattr(runner.worker.adapter, "ik_methods", ()))
-            if not methods:
+            if not methods and owned:
                 status_rows.append(_status_row(name, runner.version, robot_name, "not supported: no IK"))
             for method in methods:
                 solved = 0
-                for workload, policy, profile in groups:
+                chosen = [(w, p, prof) for w, p, prof in groups
+                          if keep({"library": name, "robot": robot_name, "method": method,
+                                   "workload": w.spec.family, "start_policy": p, "profile": prof.name})]
+                total = sum(len(w) for w, _, _ in chosen)
+                for workload, policy, profile in chosen:
                     keys = {"library": name, "library_version": runner.version, "robot": robot_name,
                             "method": method, "workload": workload.spec.family, "start_policy": policy,
                             "profile": profile.name, "seed": workload.spec.seed, "workload_size": len(workload)}

@@ -13,6 +13,8 @@ Keys (all optional):
     seed         workload seed                          (default: 0)
     status_file  where to write the outcome of every case (JSON list), so that
                  skipped and failed cases become rows of timing.csv
+    cells        [robot, library] pairs to time (a shard's share, bench/shard.py)
+                                                        (default: null, every robot × library)
 """
 
 from __future__ import annotations
@@ -47,6 +49,12 @@ class TimingConfig:
     min_round_s: float = 1e-4
     seed: int = 0
     status_file: str = ""
+    cells: tuple[tuple[str, str], ...] | None = None
+
+    def pairs(self) -> list[tuple[str, str]]:
+        """The (robot, library) cases: every robot × library, or the given cells."""
+        every = [(robot, library) for robot in self.robots for library in self.libraries]
+        return every if self.cells is None else [pair for pair in every if pair in self.cells]
 
     def to_env(self) -> str:
         return json.dumps(asdict(self))
@@ -61,4 +69,6 @@ class TimingConfig:
         for key in ("robots", "libraries", "batch_sizes"):
             if key in values:
                 values[key] = tuple(values[key])
+        if values.get("cells") is not None:
+            values["cells"] = tuple(tuple(pair) for pair in values["cells"])
         return cls(**values)

@@ -94,7 +94,7 @@ def _ik_methods(robot: str, library: str) -> tuple[str, ...]:
 
 def pytest_generate_tests(metafunc):
     if "robot" in metafunc.fixturenames and "library" in metafunc.fixturenames:
-        pairs = [(r, lib) for r in CONFIG.robots for lib in CONFIG.libraries]
+        pairs = CONFIG.pairs()
         if "method" in metafunc.fixturenames:
             triples = [(r, lib, m) for r, lib in pairs for m in _ik_methods(r, lib)]
             metafunc.parametrize(("robot", "library", "method"), triples,
