@@ -11,7 +11,7 @@ start policy: success rate, median time per solve, limit-violation rate) and con
 
 * time: ratio r = new/old beyond the factor (r > f slower, r < 1/f faster) AND the medians
   apart by more than their spread, |new − old| > (IQR_old + IQR_new)/2 (timing.csv's
-  time_per_config_iqr; for IK the IQR of the solves' time_s in ik_runs);
+  time_per_config_iqr; for IK the IQR of the solves' time_s in ik_runs, 0 without it);
 * rate p (%, over n solves): |p_new − p_old| > z·SE, SE = √(p̄(1 − p̄)(1/n_old + 1/n_new)),
   p̄ the pooled rate, z = rate_standard_errors;
 * deviation d: d_new > f·d_old and d_new − d_old > deviation_floor (less accurate), or the
@@ -64,14 +64,14 @@ class CompareError(ValueError):
 def _measure(frame: pd.DataFrame, quantity: str, spread=np.nan, n=np.nan) -> pd.DataFrame:
     """frame's rows (CASE, metric, unit, value, status, version, machine) as measures of quantity."""
     out = frame.assign(quantity=quantity, spread=spread, n=n)
-    return out[[*CASE, "quantity", "metric", "unit", "value", "spread", "n", "status", "version", "machine"]]
+    return out[[*CASE, "quantity", "metric", "unit", "value", "spread", "n", "status", "version", MACHINE_COLUMN]]
 
 
 def _long(path: Path) -> pd.DataFrame | None:
     if not path.is_file():
         return None
     frame, _ = read_with_machine(path)
-    return frame.rename(columns={"library_version": "version", MACHINE_COLUMN: "machine"})
+    return frame.rename(columns={"library_version": "version"})
 
 
 def timing_measures(folder: Path) -> list[pd.DataFrame]:
@@ -134,7 +134,7 @@ def conformance_measures(folder: Path) -> list[pd.DataFrame]:
         "robot": rows["robot"], "library": rows["library_a"] + " vs " + rows["library_b"], "operation": "conformance",
         "method": "", "setting": "", "workload": "", "start_policy": "", "metric": rows["quantity"] + "_max",
         "unit": rows["unit"], "value": rows["value"], "status": rows["note"].where(rows["note"] != "", STATUS_OK),
-        "version": rows["version_a"] + " / " + rows["version_b"], "machine": rows[MACHINE_COLUMN],
+        "version": rows["version_a"] + " / " + rows["version_b"], MACHINE_COLUMN: rows[MACHINE_COLUMN],
     })
     return [_measure(cases, "deviation")]
 

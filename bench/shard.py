@@ -17,8 +17,8 @@ hash), each shard gets an even share of every library's cells, and the N shards 
 every cell exactly once. A library's own status rows (not installed, no IK) belong to its
 robot × library cell.
 
-ROW_KEYS names the columns that identify one row of each split table: two inputs of a merge
-that share a key overlap (bench/merge.py refuses them).
+ROW_KEYS names the columns that identify the rows of one cell in each split table: two inputs
+of a merge that share a key overlap (bench/merge.py refuses them).
 """
 
 from __future__ import annotations
@@ -37,14 +37,14 @@ ROW_KEYS = {
     "timing.csv": _CASE,
     "ik_summary.csv": _CASE,
     "conformance.csv": ("library_a", "library_b", "robot", "quantity", "statistic"),
-    # ik_runs: bench.ik_protocol.GROUP_KEY + target_index (see ik_runs_key)
+    # ik_runs: bench.ik_protocol.GROUP_KEY, one IK group (see ik_runs_key)
 }
 
 
 def ik_runs_key() -> tuple[str, ...]:
     from .ik_protocol import GROUP_KEY
 
-    return (*GROUP_KEY, "target_index")
+    return GROUP_KEY
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ import numpy as np
 import pandas as pd
 import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, NaNAdapter
-from results_folders import conformance_rows, ik_rows, metadata, timing_rows, write_folder
+from results_folders import conformance_rows, metadata, timing_rows, write_folder
 
 from bench.adapters.base import AdapterUnavailable
 from bench.cli import PROFILES, RUNS_FLOAT_FORMAT, RunContext, step_conformance, step_ik
@@ -116,6 +116,8 @@ def test_compare_of_merged_shards_and_single_run_finds_no_accuracy_change(shards
     table = compare(one, tmp_path / "merged")
     accuracy = table[table["quantity"] != "time"]
     assert len(accuracy) and (accuracy["verdict"] == UNCHANGED).all()
+    ik_times = table[(table["operation"] == "ik") & (table["quantity"] == "time")]
+    assert len(ik_times) and (ik_times["noise"] > 0).any()  # the solves' IQR from ik_runs is the spread
 
 
 def test_merge_refuses_different_profiles_and_seeds(tmp_path):
