@@ -48,6 +48,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from reference_impl.ik_limits import FallbackLimits, InteriorLimits
+
 from .threads import single_thread
 
 COLUMNS = ("target", "path", "metric", "reference_value", "peer", "peer_value", "ratio",
@@ -391,6 +393,8 @@ def single_call_rows(rows: Rows, s: Setup) -> None:
 # -- closed-form IK ------------------------------------------------------------------------------------
 def analytic_rows(rows: Rows, s: Setup) -> None:
     from reference_impl import analytic
+
+    from .robot_models import closed_form_leg
     from reference_impl.batch import rotation_angle_batch
 
     paths = {"numpy": s.fast.analytic_batch.leg_ik_batch}
@@ -402,7 +406,7 @@ def analytic_rows(rows: Rows, s: Setup) -> None:
     solves = {}
     for path, solve in paths.items():
         solves[path] = lambda solve=solve: [solve(constants[foot], T[idx]) for foot, _, idx in feet]
-    geo = {foot: analytic.leg_geometry(ROBOT, side) for foot, side, _ in feet}
+    geo = {foot: closed_form_leg(ROBOT, side) for foot, side, _ in feet}
     solves["reference_impl.analytic"] = lambda: [analytic.leg_ik_batch(geo[foot], T[idx], verify=False)
                                                  for foot, _, idx in feet]
     t = interleaved(solves, max(3, s.budget.repeats // 3))
@@ -486,17 +490,17 @@ def lm_rows(rows: Rows, s: Setup) -> None:
         _other_seed_rows(rows, s, path, paths[path], limits, settings)
 
 
-LM_VARIANTS = {  # limits option -> (label in the metric, what it is)
-    "check": ("", "ik.py's LM (same W_E, w̄, ‖e‖ < 1e-10, 100 iterations), limits checked afterwards as in "
-                  "the lecture"),
-    "interior": (", limits=\"interior\"", "ik.py's joint-limit-aware LM (log barrier + rotation-weight ramp + bias fade, "
-                                          "ik.lm_interior_step; not the lecture's), ‖e‖ < 1e-10, 100 iterations"),
-    "fallback": (", limits=\"fallback\"", "ik.py's LM, then its limits=\"interior\" for the targets whose answer "
-                                          "failed, from the same nominal posture (no other start; not the lecture's), "
-                                          "‖e‖ < 1e-10, ≤ 100 iterations each"),
+LM_VARIANTS = {  # limits policy (reference_impl.ik_limits) -> (label in the metric, what it is)
+    None: ("", "ik.py's LM (same W_E, w̄, ‖e‖ < 1e-10, 100 iterations), limits checked afterwards as in "
+               "the lecture"),
+    InteriorLimits(): (", limits=\"interior\"", "ik_limits.InteriorLimits: the joint-limit-aware LM (log barrier + "
+                       "rotation-weight ramp + bias fade; not the lecture's), ‖e‖ < 1e-10, 100 iterations"),
+    FallbackLimits(): (", limits=\"fallback\"", "ik_limits.FallbackLimits: ik.py's LM, then InteriorLimits for the "
+                       "targets whose answer failed, from the same nominal posture (no other start; not the "
+                       "lecture's), ‖e‖ < 1e-10, ≤ 100 iterations each"),
 }
-def _lm_options(settings, limits: str) -> dict:
-    """The batched LM's keyword options for the suite's stopping rule and a limits option."""
+def _lm_options(settings, limits) -> dict:
+    """The batched LM's keyword options for the suite's stopping rule and a limits policy."""
     return dict(tol=min(settings.position_tol, settings.rotation_tol), max_iter=settings.max_iter, limits=limits)
 
 

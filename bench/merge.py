@@ -196,6 +196,10 @@ def _order(values) -> list[str]:
     return list(dict.fromkeys(str(v) for v in values))
 
 
+def _joined(machines) -> str:
+    return ", ".join(_order(machines))
+
+
 def _rank(column: pd.Series, order: list[str]) -> pd.Series:
     ranks = {v: i for i, v in enumerate(order)}
     return column.astype(str).map(lambda v: ranks.get(v, len(ranks)))
@@ -216,8 +220,9 @@ def merge_runs(parts: list[Part], robots, libraries) -> pd.DataFrame:
 
 def merge_summary(runs: pd.DataFrame, summaries: list[Part], meta: dict) -> pd.DataFrame:
     """ik_summary recomputed from the merged runs (bench.ik_protocol.summarize_runs), each row
-    with the machine of its solves; the inputs' status rows (no workload: library not run, or
-    abandoned calls still running, summed over inputs) carried over."""
+    with the machine of its solves; the inputs' status rows (no start policy: a library that did
+    not run, a workload family that does not apply, abandoned calls still running) carried over,
+    the same fact from several inputs once, the abandoned calls summed."""
     from .ik_protocol import IKProtocolSettings, summarize_runs
 
     known = {f.name for f in fields(IKProtocolSettings)}
@@ -225,19 +230,16 @@ def merge_summary(runs: pd.DataFrame, summaries: list[Part], meta: dict) -> pd.D
     settings = IKProtocolSettings(**{**given, "profiles": tuple(given.get("profiles", ("default",)))})
     derived = summarize_runs(runs.drop(columns=MACHINE_COLUMN), settings)
     by = ["library", "library_version", "robot", "method", "workload", "start_policy", "profile"]
-    machines = (runs.groupby(by, sort=False)[MACHINE_COLUMN].agg(lambda m: ", ".join(_order(m))).reset_index()
+    machines = (runs.groupby(by, sort=False)[MACHINE_COLUMN].agg(_joined).reset_index()
                 .rename(columns={"profile": "setting"}))
     derived = derived.merge(machines, how="left", on=[c if c != "profile" else "setting" for c in by])
-    status = pd.concat([p.frame[p.frame["workload"] == ""] for p in summaries], ignore_index=True)
-    abandoned = status["metric"] == "abandoned_calls_running"
-    summed = (status[abandoned].groupby([c for c in status.columns if c not in ("value", MACHINE_COLUMN)],
-                                        sort=False, dropna=False)
-              .agg(value=("value", "sum"), machine=(MACHINE_COLUMN, lambda m: ", ".join(_order(m)))).reset_index())
-    status = status[~abandoned]
-    _check_disjoint([Part(p.folder, p.name, p.frame[(p.frame["workload"] == "")
-                                                     & (p.frame["metric"] != "abandoned_calls_running")], p.meta)
-                     for p in summaries], ROW_KEYS[SUMMARY])
-    merged = pd.concat([status, summed[list(status.columns)], derived[list(status.columns)]], ignore_index=True)
+    status = pd.concat([p.frame[p.frame["start_policy"] == ""] for p in summaries], ignore_index=True)
+    summed = status["metric"] == "abandoned_calls_running"
+    facts = [c for c in status.columns if c != MACHINE_COLUMN]
+    once = status[~summed].groupby(facts, sort=False, dropna=False)[MACHINE_COLUMN].agg(_joined).reset_index()
+    added = (status[summed].groupby([c for c in facts if c != "value"], sort=False, dropna=False)
+             .agg(value=("value", "sum"), machine=(MACHINE_COLUMN, _joined)).reset_index())
+    merged = pd.concat([once[list(derived.columns)], added[list(derived.columns)], derived], ignore_index=True)
     validate_summary(merged)
     return merged
 
@@ -343,10 +345,7 @@ def rebuild_report(out: Path, robots, libraries, parts: list[Part]) -> list[Path
     from .cli import DEFAULT_SEED, PROFILES, STEPS, RunContext, _resolve
 
     run = next((p.meta for p in parts if p.meta.get("seed") is not None), {})
-    step = next(s for s in STEPS if s.name == "report")
-    function = _resolve(step)
-    if function is None:
-        raise MergeError(f"the report step ({step.target}) cannot be imported")
+    function = _resolve(next(s for s in STEPS if s.name == "report"))
     ctx = RunContext(out=out.resolve(), profile=PROFILES.get(run.get("profile"), PROFILES["quick"]),
                      robots=tuple(robots), libraries=tuple(libraries), seed=run.get("seed", DEFAULT_SEED))
     return list(function(ctx) or [])

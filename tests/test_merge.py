@@ -216,7 +216,7 @@ def test_end_to_end_two_shards_of_the_ik_and_conformance_steps_equal_one_run(tmp
     with open(os.devnull, "w") as quiet:
         for name, shard in (("one", None), ("s1", Shard(1, 2)), ("s2", Shard(2, 2))):
             ctx = RunContext(out=tmp_path / name, profile=tiny, robots=("op3",), libraries=libraries, seed=3,
-                             robots_given=True, progress_stream=quiet, shard=shard)
+                             progress_stream=quiet, shard=shard)
             ctx.out.mkdir()
             step_conformance(ctx)
             step_ik(ctx)

@@ -42,11 +42,11 @@ def test_parse_shard_rejects_malformed_values(text):
         parse_shard(text)
 
 
-def test_cli_stops_on_a_malformed_shard(tmp_path):
-    """`python -m bench ik --shard 3/2` stops before running anything, naming the flag."""
-    with pytest.raises(SystemExit, match="--shard '3/2'"):
-        main(["ik", "--shard", "3/2", "--out", str(tmp_path)])
-    assert not any(tmp_path.iterdir())
+def test_cli_stops_on_a_malformed_shard(tmp_path, capsys):
+    """`python -m bench ik --shard 3/2` stops with exit status 2 before running anything, naming the flag."""
+    assert main(["ik", "--shard", "3/2", "--out", str(tmp_path / "out")]) == 2
+    assert "--shard '3/2'" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
 
 
 # -- the partition ------------------------------------------------------------------------
@@ -165,7 +165,7 @@ def test_timing_step_of_a_shard_without_cells_writes_an_empty_table(tmp_path):
     owner = next(k for k in (1, 2) if Shard(k, 2).libraries("op3", ("reference",)))
     with open(os.devnull, "w") as quiet:
         ctx = RunContext(out=tmp_path, profile=PROFILES["quick"], robots=("op3",), libraries=("reference",), seed=1,
-                         robots_given=True, progress_stream=quiet, shard=Shard(3 - owner, 2))
+                         progress_stream=quiet, shard=Shard(3 - owner, 2))
         written = step_timing(ctx)
     frame = read_table(written[0])
     validate_summary(frame)

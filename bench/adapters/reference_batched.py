@@ -20,8 +20,11 @@ from collections.abc import Sequence
 import numpy as np
 
 from ._common import as_batch, as_pose, as_poses, as_starts, check_method, frame_list, scatter_columns
-from .base import AdapterUnavailable, Capabilities, IKOutcome, IKSettings, NotSupported
-from .reference import ReferenceAdapter, analytic_solver, side_of
+from .base import Capabilities, IKOutcome, IKSettings, NotSupported
+from reference_impl.analytic import leg_ik_batch
+
+from ..robot_models import closed_form_leg, closed_form_unavailable
+from .reference import ReferenceAdapter, side_of
 
 
 class ReferenceBatchedAdapter(ReferenceAdapter):
@@ -36,19 +39,10 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
         """Every IK method here is a vectorised batch solve."""
         return self.ik_methods
 
-    @classmethod
-    def unavailable_reason(cls) -> str:
-        from reference_impl import Robot
-
-        missing = [m for m in ("forward_kinematics_batch", "jacobian_batch") if not hasattr(Robot, m)]
-        return f"not available: reference_impl.Robot has no {', '.join(missing)}" if missing else ""
-
     def __init__(self, spec):
-        reason = self.unavailable_reason()
-        if reason:
-            raise AdapterUnavailable(reason)
         super().__init__(spec)
-        self.ik_methods = ("analytic",) if analytic_solver(spec, batched=True) else ()
+        self.ik_unsupported = closed_form_unavailable(spec.name)  # its only IK is the closed form
+        self.ik_methods = () if self.ik_unsupported else ("analytic",)
         self._link_index = {name: i for i, name in enumerate(self.robot.link_names)}
 
     # -- kinematics ---------------------------------------------------------------------
@@ -87,7 +81,7 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
         starts = as_starts(q0, len(targets), len(self.joint_names))
         side = side_of(self.spec, frame)
         tol = min(settings.position_tol, settings.rotation_tol)
-        out = analytic_solver(self.spec, batched=True)(side, targets, verify=True, tol=tol)
+        out = leg_ik_batch(closed_form_leg(self.spec.name, side), targets, verify=True, tol=tol)
         leg = [self.joint_names.index(j) for j in self.spec.leg_joints[side]]
         Q = np.array(starts)
         Q[:, leg] = out.q
