@@ -171,3 +171,18 @@ def test_timing_step_of_a_shard_without_cells_writes_an_empty_table(tmp_path):
     validate_summary(frame)
     assert len(frame) == 0 and read_metadata(written[0])["shard"] == f"{3 - owner}/2"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["timing.csv", "timing.meta.json"]
+
+
+def test_run_steps_runs_a_whole_step_in_its_shard_only(tmp_path):
+    """run_steps skips a step that is one cell (lecture) in every shard but the one that owns it."""
+    from bench.cli import Step, run_steps
+
+    step = Step("lecture", "bench.report:run_step", "a one-cell step (its function here writes REPORT.md)")
+    with open(os.devnull, "w") as quiet:
+        for k in (1, 2):
+            ctx = RunContext(out=tmp_path / f"s{k}", profile=PROFILES["quick"], robots=(), libraries=(), seed=1,
+                             progress_stream=quiet, shard=Shard(k, 2))
+            ctx.out.mkdir()
+            assert run_steps(ctx, [step]) == 0
+    ran = [k for k in (1, 2) if (tmp_path / f"s{k}" / "REPORT.md").is_file()]
+    assert ran == [k for k in (1, 2) if Shard(k, 2).runs_step("lecture")] and len(ran) == 1
