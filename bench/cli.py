@@ -5,6 +5,9 @@
     python -m bench report [--out results]
     python -m bench conformance | timing | ik | lecture | fast_targets  [same options]   (one step)
     python -m bench list                 the robots, libraries, steps and profiles
+    python -m bench run --shard K/N ...  this machine's share of the run's cells (bench/shard.py)
+    python -m bench compare [OLD] [NEW]  two results folders (OLD: the committed results)
+    python -m bench merge A B ... --out C   runs or shards into one results folder
 
 `run` does every step of STEPS in order; a step that fails is reported and
 the others still run (exit status 1). Each step prints its elapsed time; the
@@ -47,6 +50,7 @@ class RunContext:
     libraries: tuple[str, ...]
     seed: int
     resume: bool = False
+    shard: object = None  # bench.shard.Shard: this machine's share of the cells; None = all
     progress_stream: object = field(default_factory=lambda: sys.stderr, repr=False)
 
     def specs(self):
@@ -60,9 +64,11 @@ class RunContext:
         posture), so that the run can be reproduced from its results alone."""
         from .results import run_metadata
 
+        shard = {"shard": str(self.shard)} if self.shard else {}
         return run_metadata(seed=self.seed, profile=self.profile.name, step=step,
                             extra={"robots": list(self.robots), "libraries": list(self.libraries),
-                                   "robot_specs": {spec.name: spec.to_dict() for spec in self.specs()}, **extra})
+                                   "robot_specs": {spec.name: spec.to_dict() for spec in self.specs()}, **shard,
+                                   **extra})
 
 
 class ProgressLine:
@@ -110,7 +116,9 @@ def step_conformance(ctx: RunContext) -> list[Path]:
     for spec in ctx.specs():
         Q = generate(WorkloadSpec("random_configs", spec.name, ctx.profile.conformance_configs, ctx.seed)).q
         links = reference_robot(spec.name).link_names
-        tables.append(run_conformance(spec, list(ctx.libraries), Q, links, jacobian_frames=list(spec.feet.values())))
+        owned = ctx.shard.libraries(spec.name, ctx.libraries) if ctx.shard else ctx.libraries
+        tables.append(run_conformance(spec, list(ctx.libraries), Q, links, jacobian_frames=list(spec.feet.values()),
+                                      keep_pair=lambda a, b, owned=owned: a in owned))
         print(f"[conformance] {spec.name}: {len(Q)} configurations, {len(links)} links, {len(tables[-1])} rows",
               file=ctx.progress_stream)
     path = ctx.out / "conformance.csv"
@@ -124,7 +132,7 @@ def step_timing(ctx: RunContext) -> list[Path]:
     from .results import atomic_write_text, write_summary
     from .threads import THREADS
     from .timing.config import ENV_VAR, TimingConfig
-    from .timing_results import load_timing, machine_info
+    from .timing_results import load_timing, machine_info, timing_frame
 
     work = ctx.out / ".tmp-timing"
     work.mkdir(parents=True, exist_ok=True)
@@ -136,7 +144,13 @@ def step_timing(ctx: RunContext) -> list[Path]:
         libraries=ctx.libraries, batch_sizes=ctx.profile.batch_sizes,
         budget_s=ctx.profile.timing_budget_s, min_rounds=ctx.profile.timing_min_rounds,
         max_rounds=ctx.profile.timing_max_rounds, seed=ctx.seed, status_file=str(status),
+        cells=None if ctx.shard is None else tuple((r, lib) for r in ctx.robots
+                                                   for lib in ctx.shard.libraries(r, ctx.libraries)),
     )
+    if config.cells == ():  # a shard without timing cells: an empty table, no pytest run
+        work.rmdir()
+        return [write_summary(timing_frame({}), ctx.out / "timing.csv",
+                              ctx.metadata("timing", timing_config=json.loads(config.to_env())))]
     command = [
         sys.executable, "-m", "pytest", "bench/timing", "-p", "no:cacheprovider",
         "-o", "python_files=bench_*.py", "--benchmark-disable-gc", f"--benchmark-json={raw}",
@@ -196,11 +210,15 @@ def step_ik(ctx: RunContext) -> list[Path]:
                     status_rows += [summary_row(library=name, library_version=adapter_library_version(name),
                                                 robot=robot, operation="ik", workload=family, metric="success_rate",
                                                 value=float("nan"), unit="%", status=str(exc).split(": ", 1)[1])
-                                    for name in ctx.libraries]
+                                    for name in (ctx.shard.libraries(robot, ctx.libraries) if ctx.shard
+                                                 else ctx.libraries)]
             libraries = {name: (lambda name=name, robot=robot: make_adapter(name, robot)) for name in ctx.libraries}
             progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
+            keep = ctx.shard.ik_groups(robot, ctx.libraries, [w.spec.family for w in workloads], START_POLICIES,
+                                       settings.profiles) if ctx.shard else None
             runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,
-                                           progress=progress, previous=previous, on_group_done=save_group)
+                                           progress=progress, previous=previous, on_group_done=save_group,
+                                           keep=keep)
             progress.close()
             finished.append(runs)
             status_rows += status
@@ -273,6 +291,9 @@ def run_steps(ctx: RunContext, steps) -> int:
     for step, function in zip(steps, functions):
         start = time.perf_counter()
         print(f"== {step.name}: {step.help}", file=ctx.progress_stream, flush=True)
+        if ctx.shard and not ctx.shard.runs_step(step.name):
+            print(f"== {step.name}: not in shard {ctx.shard} (one cell, another shard's)", file=ctx.progress_stream)
+            continue
         try:
             written = function(ctx) or []
         except KeyboardInterrupt:
@@ -352,12 +373,43 @@ def _parser() -> argparse.ArgumentParser:
     common.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"workload seed (default {DEFAULT_SEED})")
     common.add_argument("--resume", action="store_true",
                         help="ik: reuse the finished groups of an interrupted run in the same --out")
+    common.add_argument("--shard", metavar="K/N", help="run shard K of N of the run's cells (merge the N "
+                        "folders with `merge`; bench/shard.py)")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="the robots, libraries, steps and profiles the suite knows")
     sub.add_parser("run", parents=[common], help="every step: " + ", ".join(s.name for s in STEPS))
     for step in STEPS:
         sub.add_parser(step.name, parents=[common], help=step.help)
+    _add_compare_merge(sub)
     return parser
+
+
+def _add_compare_merge(sub) -> None:
+    from .compare import DEFAULT_FACTOR
+
+    compare = sub.add_parser("compare", help="compare two results folders (OLD default: results/ at git HEAD)")
+    compare.add_argument("folders", nargs="*", type=Path, metavar="[OLD] NEW",
+                         help="NEW alone: compared with the committed results; none: ./results with them")
+    compare.add_argument("--rev", default="HEAD", help="git revision whose results/ is OLD when OLD is not given")
+    compare.add_argument("--factor", type=float, default=DEFAULT_FACTOR,
+                         help=f"a time or deviation changes beyond this ratio (default {DEFAULT_FACTOR})")
+    compare.add_argument("--out", type=Path, help="where compare.md/.csv go (default: NEW/compare)")
+    compare.add_argument("--fail-on-regression", action="store_true",
+                         help="exit status 1 when a case got slower or less accurate beyond the noise")
+    merge = sub.add_parser("merge", help="merge runs or shards into one results folder and rebuild the report")
+    merge.add_argument("folders", nargs="+", type=Path, metavar="FOLDER", help="results folders of runs or shards")
+    merge.add_argument("--out", type=Path, required=True, help="the merged results folder (new or empty)")
+
+
+def _compare_or_merge(args) -> int:
+    if args.command == "compare":
+        from .compare import main_compare
+
+        return main_compare(args.folders, rev=args.rev, factor=args.factor, out=args.out,
+                            fail_on_regression=args.fail_on_regression)
+    from .merge import main_merge
+
+    return main_merge(args.folders, args.out)
 
 
 class UsageError(Exception):
@@ -387,6 +439,12 @@ def _resolve_robots(args, stream) -> tuple[str, ...]:
 
 def _context(args) -> RunContext:
     from .adapters import ADAPTERS
+    from .shard import parse_shard
+
+    try:
+        shard = parse_shard(args.shard)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
 
     unknown = sorted(set(args.libraries or ()) - set(ADAPTERS))
     if unknown:
@@ -400,7 +458,7 @@ def _context(args) -> RunContext:
     robots = () if args.command == "report" else _resolve_robots(args, sys.stderr)  # report: the CSVs' robots
     return RunContext(out=out, profile=PROFILES[args.profile], robots=robots,
                       libraries=tuple(dict.fromkeys(args.libraries or ADAPTERS)), seed=args.seed,
-                      resume=args.resume)
+                      resume=args.resume, shard=shard)
 
 
 def main(argv=None) -> int:
@@ -408,6 +466,8 @@ def main(argv=None) -> int:
     if args.command == "list":
         print(_listing())
         return 0
+    if args.command in ("compare", "merge"):
+        return _compare_or_merge(args)
     try:
         ctx = _context(args)
     except UsageError as exc:
@@ -416,7 +476,7 @@ def main(argv=None) -> int:
     steps = STEPS if args.command == "run" else [s for s in STEPS if s.name == args.command]
     if args.command != "report":  # the report names the robots its CSVs hold
         print(f"profile {ctx.profile.name}, robots {', '.join(ctx.robots)}, libraries {', '.join(ctx.libraries)}, "
-              f"seed {ctx.seed}, out {ctx.out}", file=ctx.progress_stream)
+              f"seed {ctx.seed}, out {ctx.out}" + (f", shard {ctx.shard}" if ctx.shard else ""), file=ctx.progress_stream)
     try:
         return run_steps(ctx, steps)
     except KeyboardInterrupt:

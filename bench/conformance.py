@@ -104,7 +104,7 @@ _SOURCE = {"position": "pose", "rotation": "pose", "jacobian": "jacobian", "tota
 
 
 def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str],
-                    jacobian_frames: Sequence[str] | None = None) -> pd.DataFrame:
+                    jacobian_frames: Sequence[str] | None = None, keep_pair=None) -> pd.DataFrame:
     """Compare every pair of adapters on configurations Q; one long table.
 
     Parameters
@@ -118,6 +118,9 @@ def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str],
     frames : frame (link) names; poses are compared over every (configuration, frame).
     jacobian_frames : frames whose Jacobians are compared per (configuration, frame)
         (default: frames; the benchmark compares every link's pose and the soles' Jacobians).
+    keep_pair : keep_pair(name_a, name_b) → whether this run compares the pair (a shard's
+        share, bench/shard.py); None compares every pair. Only the adapters of kept pairs are
+        made and evaluated.
 
     Returns
     -------
@@ -135,11 +138,15 @@ def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str],
     Q = as_batch(Q, len(joint_names))
     frames = frame_list(frames)
     jacobian_frames = frames if jacobian_frames is None else frame_list(jacobian_frames)
-    entries = _resolve(spec, adapters)
+    names = [entry.name if isinstance(entry, Adapter) else entry for entry in adapters]
+    pairs = [(a, b) for a, b in combinations(range(len(names)), 2)
+             if keep_pair is None or keep_pair(names[a], names[b])]
+    needed = sorted({i for pair in pairs for i in pair})
+    entries = dict(zip(needed, _resolve(spec, [adapters[i] for i in needed])))
     results = {name: (_results(adapter, Q, frames, jacobian_frames, joint_names) if adapter is not None else None)
-               for name, adapter, _ in entries}
+               for name, adapter, _ in entries.values()}
     rows = []
-    for (name_a, ad_a, why_a), (name_b, ad_b, why_b) in combinations(entries, 2):
+    for (name_a, ad_a, why_a), (name_b, ad_b, why_b) in ((entries[a], entries[b]) for a, b in pairs):
         for quantity, unit in QUANTITIES.items():
             got = [results[name][_SOURCE[quantity]] if results[name] is not None else _Missing(why)
                    for name, why in ((name_a, why_a), (name_b, why_b))]
