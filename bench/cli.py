@@ -340,11 +340,12 @@ def _interrupted(ctx: RunContext, step: Step, written: list[Path]) -> None:
 
 def _listing() -> str:
     """Robots, libraries, steps and profiles, as `list` and --help show them."""
-    from robots import example_robot_data_names, robot_names
+    from robots import default_robots, example_robot_data_names, robot_names
 
     from .adapters import ADAPTERS
 
-    rows = [("robots (registered)", ", ".join(robot_names())),
+    rows = [("robots (default)", ", ".join(default_robots())),
+            ("robots (registered)", ", ".join(robot_names())),
             ("robots (example-robot-data)", ", ".join(example_robot_data_names())),
             ("robots (your own)", "any path to a .urdf or .xacro file"),
             ("libraries", ", ".join(ADAPTERS)),
@@ -364,7 +365,7 @@ def _parser() -> argparse.ArgumentParser:
     common.add_argument("--full", dest="profile", action="store_const", const="full", help="the same as --profile full")
     common.add_argument("--robot", "--robots", dest="robots", action="extend", nargs="+", metavar="ROBOT",
                         help="a registered robot, an example-robot-data robot or a .urdf/.xacro path; repeatable "
-                             "(default: the registered robots)")
+                             "(default: the robots of robots/default_robots.toml)")
     common.add_argument("--base", metavar="LINK", help="the base link of the robot file given (default: found)")
     common.add_argument("--feet", nargs=2, metavar=("LEFT", "RIGHT"),
                         help="the two sole frames of the robot file given (default: found)")
@@ -418,9 +419,9 @@ class UsageError(Exception):
 
 def _resolve_robots(args, stream) -> tuple[str, ...]:
     """Resolve (discover) every robot asked for and print what was found; the names."""
-    from robots import resolve_robot, robot_names
+    from robots import default_robots, resolve_robot, robot_names
 
-    asked = list(dict.fromkeys(args.robots or robot_names()))
+    asked = list(dict.fromkeys(args.robots or default_robots()))
     overridden = [r for r in asked if r not in robot_names()] if (args.base or args.feet) else []
     if (args.base or args.feet) and len(overridden) != 1:
         raise UsageError("--base and --feet apply to one robot file: give exactly one --robot FILE (or "

@@ -887,15 +887,15 @@ def markdown(frame: pd.DataFrame, meta: dict, heading: str = "#") -> str:
 
 def report_section(out_dir) -> str:
     """REPORT.md's section, rebuilt from fast_targets.csv and its metadata."""
-    from .results import read_metadata, read_table
-
-    from .results import SUMMARY_COLUMNS
+    from .results import read_metadata, read_table, validate_summary
 
     path = Path(out_dir) / "fast_targets.csv"
     if not path.is_file():
         return "## Fast-path targets\n\nNot run: `python -m bench fast_targets` writes fast_targets.csv.\n"
     frame = read_table(path)
-    if tuple(frame.columns) != SUMMARY_COLUMNS:
+    try:
+        validate_summary(frame)
+    except ValueError:
         return (f"## Fast-path targets\n\n{path.name} is not in the long schema (written by an older version of "
                 "the step): `python -m bench fast_targets` rewrites it.\n")
     return markdown(frame, read_metadata(path), heading="##")

@@ -33,6 +33,7 @@ from .results import STATUS_OK, atomic_write_bytes, atomic_write_text
 
 # Sections other modules contribute: "module:function(out_dir) -> markdown". One line per section.
 EXTRA_SECTIONS = (
+    "bench.scaling:report_section",
     "bench.lecture:report_section",
     "bench.fast_targets:report_section",
 )

@@ -16,42 +16,30 @@ from functools import lru_cache
 
 from reference_impl import Robot, load_robot
 from reference_impl.analytic import LegGeometry
-from robots import SIDES, RobotSpec, get_robot_spec, register
+from robots import SIDES, RobotSpec, get_robot_spec
 
 
 class ClosedFormNotApplicable(ValueError):
     """The robot's leg is not of the structure the closed form assumes; str() is the table's status."""
 
 
-def robot_name(robot: str | RobotSpec) -> str:
-    """The name of a robot given by name or by spec (a spec built by hand is registered under it)."""
-    if isinstance(robot, RobotSpec):
-        if get_robot_spec_or_none(robot.name) is not robot:
-            register(robot)
-        return robot.name
-    return robot
-
-
-def get_robot_spec_or_none(name: str) -> RobotSpec | None:
-    try:
-        return get_robot_spec(name)
-    except ValueError:
-        return None
+def spec_of(robot: str | RobotSpec) -> RobotSpec:
+    """The spec of a robot given by name (robots.get_robot_spec) or as a spec (built by hand, too)."""
+    return robot if isinstance(robot, RobotSpec) else get_robot_spec(robot)
 
 
 def reference_robot(robot: str | RobotSpec) -> Robot:
-    """The reference Robot of a robot (cached per name: use it for FK, not as a solver's state)."""
-    return _reference_robot(robot_name(robot))
+    """The reference Robot of a robot (cached per spec: use it for FK, not as a solver's state)."""
+    return _reference_robot(spec_of(robot))
 
 
 @lru_cache(maxsize=None)
-def _reference_robot(robot: str) -> Robot:
-    return load_robot(get_robot_spec(robot).urdf)
+def _reference_robot(spec: RobotSpec) -> Robot:
+    return load_robot(spec.urdf)
 
 
 @lru_cache(maxsize=None)
-def _closed_form(robot: str, side: str) -> LegGeometry | str:
-    spec = get_robot_spec(robot)
+def _closed_form(spec: RobotSpec, side: str) -> LegGeometry | str:
     if side not in SIDES:
         raise ValueError(f"side must be one of {SIDES}, got {side!r}")
     if side not in spec.feet or side not in spec.leg_joints:
@@ -64,7 +52,7 @@ def _closed_form(robot: str, side: str) -> LegGeometry | str:
 
 def closed_form_leg(robot: str | RobotSpec, side: str) -> LegGeometry:
     """The closed form's geometry of one leg; ClosedFormNotApplicable saying why when it has none."""
-    geo = _closed_form(robot_name(robot), side)
+    geo = _closed_form(spec_of(robot), side)
     if isinstance(geo, str):
         raise ClosedFormNotApplicable(geo)
     return geo
@@ -72,5 +60,5 @@ def closed_form_leg(robot: str | RobotSpec, side: str) -> LegGeometry:
 
 def closed_form_unavailable(robot: str | RobotSpec) -> str:
     """"" when both legs of robot have the closed form's structure, else the first reason."""
-    name = robot_name(robot)
-    return next((geo for geo in (_closed_form(name, s) for s in SIDES) if isinstance(geo, str)), "")
+    spec = spec_of(robot)
+    return next((geo for geo in (_closed_form(spec, s) for s in SIDES) if isinstance(geo, str)), "")

@@ -1,5 +1,6 @@
 """Scaling across the robots of a run: per-configuration FK and Jacobian time against
-the number of joints, per library (scaling.csv, scaling.png), derived from timing.csv.
+the number of joints, per library (scaling.csv, scaling.png), derived from timing.csv
+by the report step.
 
     frame = scaling_table(timing, robot_specs)   # long schema, one row per library/robot/operation
 
@@ -24,11 +25,15 @@ OPERATIONS = {
 }
 
 
-def joint_count(spec: dict, scope: str) -> int:
-    """Joints an operation moves on a robot (spec: RobotSpec.to_dict(), as in the metadata)."""
-    legs = spec["leg_joints"]
-    return {"both legs": len(legs["left"]) + len(legs["right"]), "left leg": len(legs["left"]),
-            "whole tree": len(spec["nominal_posture"])}[scope]
+def joint_count(spec: dict, scope: str) -> int | None:
+    """Joints an operation moves on a robot (spec: RobotSpec.to_dict(), as in the metadata);
+    None when the metadata does not say."""
+    legs, tree = spec.get("leg_joints") or {}, spec.get("nominal_posture")
+    if scope == "whole tree":
+        return len(tree) if tree else None
+    if not {"left", "right"} <= set(legs):
+        return None
+    return len(legs["left"]) + len(legs["right"]) if scope == "both legs" else len(legs["left"])
 
 
 def scaling_table(timing: pd.DataFrame, robot_specs: dict[str, dict]) -> pd.DataFrame:
@@ -40,10 +45,13 @@ def scaling_table(timing: pd.DataFrame, robot_specs: dict[str, dict]) -> pd.Data
     for (library, robot, operation), group in ok.groupby(["library", "robot", "operation"], sort=True):
         largest = group.loc[group["setting"].astype(int).idxmax()]
         what, scope = OPERATIONS[operation]
+        joints = joint_count(robot_specs[robot], scope)
+        if joints is None:
+            continue
         rows.append(summary_row(
             library=library, library_version=str(largest["library_version"]), robot=robot, operation=operation,
             method=str(largest["method"]) if pd.notna(largest["method"]) else "",
-            setting=joint_count(robot_specs[robot], scope), metric="time_per_config_median",
+            setting=joints, metric="time_per_config_median",
             value=float(largest["value"]), unit="s",
             note=f"{what}; joints of the {scope}; batch N = {int(largest['setting'])}"))
     return summary_frame(rows)
@@ -55,7 +63,7 @@ def build(out_dir: Path) -> tuple[pd.DataFrame, dict] | None:
     if not csv.is_file():
         return None
     meta = read_metadata(csv)
-    specs = meta.get("extra", meta).get("robot_specs") or meta.get("robot_specs") or {}
+    specs = meta.get("robot_specs") or {}
     return scaling_table(read_table(csv), specs), meta
 
 
@@ -104,12 +112,13 @@ def write(out_dir: Path) -> list[Path]:
 
 
 def report_section(out_dir: Path) -> str:
-    """The report's scaling section (markdown), from scaling.csv."""
-    csv = Path(out_dir) / "scaling.csv"
+    """The report's scaling section (markdown): scaling.csv and scaling.png rebuilt from timing.csv
+    (like every plot of the report), then rendered."""
     lines = ["## Scaling with the number of joints", ""]
-    if not csv.is_file():
-        return "\n".join(lines + ["Not run yet: `python -m bench timing` (then `report`) writes it.", ""])
-    table = read_table(csv)
+    if not write(out_dir):
+        return "\n".join(lines + ["Not run yet: `python -m bench timing` writes timing.csv, from which the "
+                                   "report derives this table.", ""])
+    table = read_table(Path(out_dir) / "scaling.csv")
     if table.empty:
         return "\n".join(lines + ["No timing rows to compare across robots.", ""])
     lines += ["Median time per configuration [µs] at the largest batch of the run, lower is better; the joints "

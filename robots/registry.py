@@ -24,6 +24,7 @@ from .spec import RobotSpec
 
 ROBOTS_DIR = Path(__file__).resolve().parent
 EXAMPLE_ROBOT_DATA = ROBOTS_DIR / "example_robot_data.toml"
+DEFAULT_ROBOTS = ROBOTS_DIR / "default_robots.toml"
 DESCRIPTION_SUFFIXES = (".urdf", ".xacro")
 
 _RESOLVED: dict[str, RobotSpec] = {}  # every spec resolved in this process, by name
@@ -32,6 +33,12 @@ _RESOLVED: dict[str, RobotSpec] = {}  # every spec resolved in this process, by 
 def robot_names() -> tuple[str, ...]:
     """Names of the registered robots (folders of robots/ with a robot.toml), sorted."""
     return tuple(sorted(p.parent.name for p in ROBOTS_DIR.glob("*/robot.toml")))
+
+
+def default_robots() -> tuple[str, ...]:
+    """The robots a run measures when none is asked for (robots/default_robots.toml)."""
+    with DEFAULT_ROBOTS.open("rb") as f:
+        return tuple(tomllib.load(f)["robots"])
 
 
 @lru_cache(maxsize=None)
@@ -176,5 +183,5 @@ def regenerate_urdfs() -> list[Path]:
     return written
 
 
-__all__ = ["DiscoveryError", "ROBOTS_DIR", "RobotSpec", "example_robot_data_names", "expand_xacro",
+__all__ = ["DiscoveryError", "ROBOTS_DIR", "RobotSpec", "default_robots", "example_robot_data_names", "expand_xacro",
            "get_robot_spec", "register", "regenerate_urdfs", "resolve_robot", "robot_names"]

@@ -53,6 +53,10 @@ class RobotSpec:
         object.__setattr__(self, "leg_roles", _frozen({s: _frozen(r) for s, r in self.leg_roles.items()}))
         object.__setattr__(self, "notes", tuple(self.notes))
 
+    def __hash__(self) -> int:  # the mappings are read-only views: hash what identifies the robot
+        return hash((self.name, str(self.urdf), self.base_link, tuple(sorted(self.feet.items())),
+                     tuple(sorted(self.leg_joints.items()))))
+
     @property
     def joint_names(self) -> tuple[str, ...]:
         """All leg joints, right leg then left (the column order of the ROBOTIS C++ data)."""

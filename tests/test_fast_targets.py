@@ -15,6 +15,7 @@ from bench.adapters.base import Adapter, IKOutcome
 from bench.results import read_table, validate_summary
 from bench.robot_models import reference_robot
 from bench.timing.paired import alternating_calls, interleaved, paired
+from reference_impl.ik_limits import FallbackLimits
 
 TINY = ft.FastSizes(configs=24, repeats=1, peer_targets=4, check_configs=6, unreachable=10)
 SEED = 7
@@ -204,7 +205,7 @@ class FakeToolbox(Adapter):
 
     name, library = RTB, "roboticstoolbox-python"
     ik_methods = ("lm_sugihara", "lm_chan", "lm_wampler", "nr", "gn", "lm_chan_restarts")
-    STEPS = {"lm_sugihara": ("check", 2), "lm_chan": ("fallback", 100)}
+    STEPS = {"lm_sugihara": (None, 2), "lm_chan": (FallbackLimits(), 100)}
 
     def __init__(self, spec):
         from reference_impl import fast

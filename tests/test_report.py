@@ -5,12 +5,11 @@ from __future__ import annotations
 import os
 from dataclasses import replace
 
-
 import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, RaisingAdapter
 
 from bench import report
-from bench.cli import PROFILES, RunContext, Step, main, run_steps
+from bench.cli import PROFILES, RunContext, Step, main, run_steps, step_ik
 from bench.conformance import run_conformance
 from bench.ik_protocol import IKProtocolSettings, run_ik_protocol, summarize_runs
 from bench.results import read_table, run_metadata, validate_summary, write_summary, write_table
@@ -106,6 +105,32 @@ def test_cli_report_command(results_dir, capsys):
     err = capsys.readouterr().err
     assert "report: done in" in err and str(results_dir / "REPORT.md") in err
     assert f"robots in {results_dir}: op3;" in err and "textbook_biped" not in err
+
+
+
+
+
+
+
+
+
+
+# -- synthetic results: two robots (one with 3-joint legs), five libraries --------------------
+
+from bench import plots  # noqa: E402
+from bench.ik_protocol import RUN_COLUMNS  # noqa: E402
+from bench.report_data import load_results  # noqa: E402
+from bench.report_summary import COLUMNS, summary_table  # noqa: E402
+from bench.results import summary_row  # noqa: E402
+
+ROBOTS = {"walker6": 6, "leg3": 3}  # robot -> joints per leg (leg3: position-only IK)
+# library -> (FK s per call, batched s per config, FK deviation vs the reference, {method: share of failures})
+LIBRARIES = {"ref": (1e-4, 1e-4, None, {"newton": 0.5, "closed": 0.0}),
+             "quick_lib": (2e-6, 5e-7, 1e-16, {"lm": 0.25}),
+             "slow_lib": (2e-5, 1e-5, 3e-9, {"qp": 0.75})}
+MISSING_LIB, BROKEN_LIB = ("absent_lib", "not installed: absentdist"), ("broken_lib", "error: RuntimeError: boom")
+WORKLOADS = ("reachable", "near_singular_knee", "near_singular_aligned", "unreachable")
+N_TARGETS = 8
 
 
 def _spec(robot: str, dof: int) -> dict:
@@ -330,8 +355,7 @@ def test_unimportable_section_module_is_an_error(tmp_path, monkeypatch):
         report.build_report(tmp_path)
 
 
-def test_bad_out_is_a_clear_error():
-    """`--out` that cannot be a folder exits with a message naming it, not a traceback."""
-    with pytest.raises(SystemExit) as exit_info:
-        main(["report", "--out", "/dev/null/x"])
-    assert "--out /dev/null/x: cannot create the results folder" in str(exit_info.value.code)
+def test_bad_out_is_a_clear_error(capsys):
+    """`--out` that cannot be a folder exits 2 with a message naming it, not a traceback."""
+    assert main(["report", "--out", "/dev/null/x"]) == 2
+    assert "--out /dev/null/x: cannot create the results folder" in capsys.readouterr().err
