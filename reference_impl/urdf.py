@@ -43,17 +43,23 @@ def read_description(path: str | Path) -> str:
         raise URDFError(f"{path}: cannot read file: {exc}") from None
 
 
+def parse_robot_xml(text: str, source: str) -> ET.Element:
+    """The <robot> element of URDF text; URDFError naming source for malformed XML or another root."""
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise URDFError(f"{source}: malformed XML: {exc}") from None
+    if root.tag != "robot":
+        raise URDFError(f"{source}: root element is <{root.tag}>, expected <robot>")
+    return root
+
+
 class _Parser:
     """Turns URDF text into an ordered list of LinkData (tree order)."""
 
     def __init__(self, text: str, source: str):
         self.source = source
-        try:
-            self.root = ET.fromstring(text)
-        except ET.ParseError as exc:
-            raise URDFError(f"{source}: malformed XML: {exc}") from None
-        if self.root.tag != "robot":
-            raise URDFError(f"{source}: root element is <{self.root.tag}>, expected <robot>")
+        self.root = parse_robot_xml(text, source)
         self.robot_name = self.root.get("name", "")
 
     # -- attribute helpers ------------------------------------------------------------

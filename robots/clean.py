@@ -25,6 +25,7 @@ import numpy as np
 
 from reference_impl.errors import URDFError
 from reference_impl.rotation import rodrigues, rpy_to_matrix
+from reference_impl.urdf import parse_robot_xml
 
 KEPT_ELEMENTS = ("link", "joint")
 ROOT_JOINT_TYPES = ("floating", "planar")
@@ -35,12 +36,7 @@ class CleanDescription:
 
     def __init__(self, text: str, source: str, base: str | None = None):
         self.source = source
-        try:
-            self.root = ET.fromstring(text)
-        except ET.ParseError as exc:
-            raise URDFError(f"{source}: malformed XML: {exc}") from None
-        if self.root.tag != "robot":
-            raise URDFError(f"{source}: root element is <{self.root.tag}>, expected <robot>")
+        self.root = parse_robot_xml(text, source)
         self.notes: list[str] = []
         self.mimic_frozen: list[str] = []
         self._drop_geometry_and_extras()
