@@ -99,8 +99,9 @@ def conformance_section(results: Results, robot: str) -> str:
     part["cell"] = [fmt_sci(v) if np.isfinite(v) else (n or MISSING) for v, n in zip(part["value"], part["note"])]
     n_configs = int(part["n_configs"].max()) if "n_configs" in part else MISSING
     baseline = conformance_baseline(results, robot)
-    lines += [f"Largest deviation over {n_configs} random configurations and both sole frames (position: m; "
-              "rotation: angle of R_aᵀR_b, rad; jacobian: largest entry of J_a − J_b; total_mass: kg; com: m). "
+    lines += [f"Largest deviation over {n_configs} random configurations (position and rotation: every link, m "
+              "and angle of R_aᵀR_b in rad; jacobian: largest entry of J_a − J_b at the soles; total_mass: kg; "
+              "com: m). "
               "A cell without a number says why.", "",
               f"Each library vs `{baseline}`:", ""]
     versus = part[(part["library_a"] == baseline) | (part["library_b"] == baseline)].copy()

@@ -48,9 +48,9 @@ COLUMNS = (
 )
 LEGEND = {  # column group -> its part of the legend line ("" always)
     "": "↓ lower is better, ↑ higher is better, **bold** = best of the column.",
-    "conformance": "*dev.*: largest deviation from `{baseline}` over the conformance configurations and both "
-                   "soles (FK: position in m, rotation = angle of R_aᵀR_b in rad; Jacobian: largest entry of "
-                   "J_a − J_b).",
+    "conformance": "*dev.*: largest deviation from `{baseline}` over the conformance configurations (FK: every "
+                   "link's position in m and rotation = angle of R_aᵀR_b in rad; Jacobian: largest entry of "
+                   "J_a − J_b at the soles).",
     "timing": "*µs/call*: median of one call (FK of both soles, Jacobian of the left sole). *µs/config*: median "
               "batched call time / N at N = {n}.",
     "IK": "IK: *method* = the library's best on reachable targets ({start} start, {profile} tolerances); "
