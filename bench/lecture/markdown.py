@@ -25,7 +25,7 @@ def _md(frame: pd.DataFrame, floatfmt: str = ".3g") -> str:
 
 
 def _missing(name: str) -> str:
-    return f"_Not run: results/{name}.csv is missing (run `python -m bench run` with the lecture step)._\n"
+    return f"_Not run: {name}.csv is missing from this folder (run `python -m bench lecture`)._\n"
 
 
 def _robots(frame: pd.DataFrame) -> list[str]:
@@ -103,7 +103,7 @@ def singularity_section(out_dir: Path) -> str:
         "",
         "Each family a robot's leg has (by the roles of its joints) built exactly (the knee straight, or "
         "the two axes made collinear), then one joint swept through it; the measures of the foot "
-        "Jacobian (6×n, or 3×n for a position-only leg) vs distance (results/singularity_measures.csv):",
+        "Jacobian (6×n, or 3×n for a position-only leg) vs distance (singularity_measures.csv):",
         "",
         "![singularity measures](singularity_measures.png)",
         "",
