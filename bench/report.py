@@ -29,7 +29,7 @@ from .adapters import known_issues
 from .report_data import (MISSING, NEAR_SINGULAR, UNREACHABLE, Results, conformance_baseline, fmt_pct, fmt_sci,
                           fmt_us, is_near_singular, load_results, markdown, position_only, short_status)
 from .report_summary import summary_markdown
-from .results import STATUS_OK, atomic_write_bytes, atomic_write_text
+from .results import MACHINE_COLUMN, STATUS_OK, atomic_write_bytes, atomic_write_text
 
 # Sections other modules contribute: "module:function(out_dir) -> markdown". One line per section.
 EXTRA_SECTIONS = (
@@ -140,23 +140,27 @@ def timing_section(results: Results, robot: str, colors: dict) -> str:
               "loops in Python. Every call goes through the suite's adapter (joint order by name, 4×4 poses, "
               "6×n Jacobians), so single calls include that conversion.", ""]
     cells = _timing_cells(part)
-    single = cells[cells["operation"].isin(["fk", "jacobian"])]
+    rows = _machine_index(part)
+    if len(rows) > 1:
+        lines += [f"Timings from {part['machine'].nunique()} machines (a merged run): each row names the machine "
+                  "its timings came from.", ""]
+    single = cells[cells["operation"].isin(["fk", "fk_tree", "jacobian"])]
     if not single.empty:
-        lines += ["Single call [µs per call] (FK: both soles; Jacobian: left sole):", "",
-                  markdown(single.pivot_table(index="library", columns="operation", values="cell", aggfunc="first",
+        lines += ["Single call [µs per call] (fk: both soles; fk_tree: every link; jacobian: left sole):", "",
+                  markdown(single.pivot_table(index=rows, columns="operation", values="cell", aggfunc="first",
                                               sort=False)), ""]
     ik = cells[cells["operation"] == "ik"]
     if not ik.empty:
         lines += ["One IK solve [µs per call] (reachable left-foot target, nominal start, default tolerances; "
                   "the library's own flag in the note):", "",
-                  markdown(ik.pivot_table(index=["library", "method"], columns="operation", values="cell",
+                  markdown(ik.pivot_table(index=[*rows, "method"], columns="operation", values="cell",
                                           aggfunc="first", sort=False).join(_ik_notes(part)).reset_index(),
                            index=False), ""]
-    batch = cells[cells["operation"].isin(["fk_batch", "jacobian_batch"])].copy()
+    batch = cells[cells["operation"].isin(["fk_batch", "fk_tree_batch", "jacobian_batch"])].copy()
     if not batch.empty:
         batch["case"] = [f"{op.removesuffix('_batch')} N={n}" for op, n in zip(batch["operation"], batch["setting"])]
         lines += ["Batched [µs per configuration]:", "",
-                  markdown(batch.pivot_table(index="library", columns="case", values="cell", aggfunc="first",
+                  markdown(batch.pivot_table(index=rows, columns="case", values="cell", aggfunc="first",
                                              sort=False)), ""]
     lines += _figure(results.out, plot_name("timing_batch", robot), plots.timing_vs_batch(timing, robot, colors),
                      f"{robot}: time per configuration vs batch size",
@@ -179,9 +183,15 @@ def _figure(out: Path, name: str, png: bytes | None, alt: str, caption: str) -> 
     return [f"![{alt}]({name})", "", f"*{caption}*", ""]
 
 
+def _machine_index(part: pd.DataFrame) -> list[str]:
+    """The timing tables' row keys: the library, and the machine where the rows come from several."""
+    several = MACHINE_COLUMN in part and part[MACHINE_COLUMN].nunique() > 1
+    return ["library", MACHINE_COLUMN] if several else ["library"]
+
+
 def _timing_cells(part: pd.DataFrame) -> pd.DataFrame:
     """One cell per case: median (IQR) in µs (per configuration for batches), or why it did not run."""
-    keys = ["library", "operation", "method", "setting"]
+    keys = ["library", *_machine_index(part)[1:], "operation", "method", "setting"]
     wide = part.pivot_table(index=keys, columns="metric", values="value", aggfunc="first", dropna=False, sort=False)
     status = part.groupby(keys, sort=False)["status"].first()
     note = part.groupby(keys, sort=False)["note"].first()
@@ -190,7 +200,7 @@ def _timing_cells(part: pd.DataFrame) -> pd.DataFrame:
         if status[key] != STATUS_OK:
             text = short_status(status[key])
         else:
-            prefix = "time_per_config" if key[1].endswith("_batch") else "time"
+            prefix = "time_per_config" if dict(zip(keys, key))["operation"].endswith("_batch") else "time"
             row = wide.loc[key]
             text = (f"{fmt_us(row.get(prefix + '_median', math.nan))} ({fmt_us(row.get(prefix + '_iqr', math.nan))})"
                     + (" loop" if note[key] == "python loop" else ""))

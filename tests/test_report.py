@@ -359,3 +359,19 @@ def test_bad_out_is_a_clear_error(capsys):
     """`--out` that cannot be a folder exits 2 with a message naming it, not a traceback."""
     assert main(["report", "--out", "/dev/null/x"]) == 2
     assert "--out /dev/null/x: cannot create the results folder" in capsys.readouterr().err
+
+
+def test_merged_timings_name_their_machine(tmp_path):
+    """Rows of several machines (a merged run): every timing table says which machine each row came from."""
+    import pandas as pd
+
+    out = write_synthetic(tmp_path)
+    timing = read_table(out / "timing.csv")
+    libraries = sorted(timing["library"].unique())
+    timing["machine"] = ["box-a" if lib == libraries[0] else "box-b" for lib in timing["library"]]
+    meta = run_metadata(seed=1, profile="quick", step="timing")
+    write_summary(pd.DataFrame(timing), out / "timing.csv", meta)
+    text = report.build_report(out)
+    section = text[text.index("timing", text.index("## Robot:")):]
+    assert "Timings from 2 machines" in section
+    assert "box-a" in section and "box-b" in section

@@ -1,6 +1,6 @@
 """The one interface every library adapter implements.
 
-Callers see one convention (see ../shared/GUIDE.md): SI units, float64, the
+Callers see one convention (README.md, Conventions): SI units, float64, the
 root link's frame as world, 4×4 poses, 6×n Jacobians with rows [v; ω] about
 the frame origin in world axes, joints ordered as the reference robot's
 joint_names (matched by name inside each adapter, never by position).
