@@ -51,6 +51,7 @@ class RunContext:
     seed: int
     resume: bool = False
     shard: object = None  # bench.shard.Shard: this machine's share of the cells; None = all
+    frames: tuple[str, ...] = ()  # fast_targets: links judged with the soles (--frames)
     progress_stream: object = field(default_factory=lambda: sys.stderr, repr=False)
 
     def specs(self):
@@ -369,6 +370,8 @@ def _parser() -> argparse.ArgumentParser:
     common.add_argument("--base", metavar="LINK", help="the base link of the robot file given (default: found)")
     common.add_argument("--feet", nargs=2, metavar=("LEFT", "RIGHT"),
                         help="the two sole frames of the robot file given (default: found)")
+    common.add_argument("--frames", nargs="+", metavar="LINK", default=(),
+                        help="fast_targets: links whose batched FK is judged with the soles' (each robot: those it has)")
     common.add_argument("--library", "--libraries", dest="libraries", action="extend", nargs="+", metavar="LIB",
                         help="adapter names (default: all; unavailable ones give 'not installed'/'no GPU' rows)")
     common.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"workload seed (default {DEFAULT_SEED})")
@@ -438,6 +441,17 @@ def _resolve_robots(args, stream) -> tuple[str, ...]:
     return tuple(names)
 
 
+def _frames(frames, robots) -> tuple[str, ...]:
+    """--frames, each a link of at least one robot of the run (UsageError naming the others)."""
+    from .robot_models import reference_robot
+
+    links = {link for robot in robots for link in reference_robot(robot).link_names}
+    unknown = [f for f in frames if f not in links]
+    if unknown:
+        raise UsageError(f"--frames: {', '.join(unknown)} is a link of no robot of the run")
+    return tuple(frames)
+
+
 def _context(args) -> RunContext:
     from .adapters import ADAPTERS
     from .shard import parse_shard
@@ -459,7 +473,7 @@ def _context(args) -> RunContext:
     robots = () if args.command == "report" else _resolve_robots(args, sys.stderr)  # report: the CSVs' robots
     return RunContext(out=out, profile=PROFILES[args.profile], robots=robots,
                       libraries=tuple(dict.fromkeys(args.libraries or ADAPTERS)), seed=args.seed,
-                      resume=args.resume, shard=shard)
+                      resume=args.resume, shard=shard, frames=_frames(args.frames, robots))
 
 
 def main(argv=None) -> int:

@@ -221,7 +221,7 @@ class Measured:
 class RobotCase:
     """A robot of the run: its spec, reference robot, workloads and adapters, built on first use."""
 
-    def __init__(self, robot: str, sizes: FastSizes, seed: int, rows: Rows, rtb_methods=()):
+    def __init__(self, robot: str, sizes: FastSizes, seed: int, rows: Rows, rtb_methods=(), frames=()):
         from robots import SIDES, get_robot_spec
 
         from .robot_models import closed_form_unavailable, reference_robot
@@ -234,7 +234,9 @@ class RobotCase:
         self.closed_form = closed_form_unavailable(robot)
         self.rtb_methods = tuple(rtb_methods)
         self.left = self.spec.feet["left"]
-        self.soles = list(self.spec.feet.values())
+        # the soles, and the frames the user asked for (--frames) that this robot has
+        self.soles = list(dict.fromkeys([*self.spec.feet.values(),
+                                         *(f for f in frames if f in self.robot.link_names)]))
         self._adapters: dict[str, object] = {}
         self._cache: dict = {}
 
@@ -431,6 +433,8 @@ def fk_batch(case: RobotCase, target: Target) -> Measured:
     note = "outputs into preallocated arrays, one thread; the two alternating"
     if frames == "every_link":
         note += "; " + memory_note(case, target.path)
+    else:
+        note += "; frames " + ", ".join(case.soles)
     return Measured(t["fast"] / N, t["peer"] / N, note, peer_note, setting=str(N), workload="random_configs")
 
 
@@ -722,16 +726,21 @@ MEASURES = {f.__name__: f for f in (fk_deviation, jacobian_deviation, fk_batch, 
 
 # -- compile times ------------------------------------------------------------------------------------
 def compile_seconds(spec) -> dict[str, float]:
-    """Seconds of each numba kernel's first call, in a fresh Python process (this one may have
-    compiled them already): the reference_fast_numba adapter's compile_seconds for spec."""
+    """Seconds of each numba kernel's first call, in a fresh Python process with an empty numba
+    cache (this process and numba's on-disk cache may hold them already, which would time a
+    load, not a compile): the reference_fast_numba adapter's compile_seconds for spec."""
     import json
+    import os
     import subprocess
+    import tempfile
 
     script = ("import json, sys; from robots import RobotSpec; from bench.adapters import make_adapter; "
               "spec = RobotSpec.from_dict(json.loads(sys.stdin.read())); "
               f"print(json.dumps(make_adapter({NUMBA!r}, spec).compile_seconds))")
-    done = subprocess.run([sys.executable, "-c", script], input=json.dumps(spec.to_dict()), capture_output=True,
-                          text=True, check=False, cwd=Path(__file__).resolve().parents[1])
+    with tempfile.TemporaryDirectory(prefix="numba-cache-") as empty_cache:
+        done = subprocess.run([sys.executable, "-c", script], input=json.dumps(spec.to_dict()), capture_output=True,
+                              text=True, check=False, cwd=Path(__file__).resolve().parents[1],
+                              env={**os.environ, "NUMBA_CACHE_DIR": empty_cache})
     if done.returncode != 0:
         raise RuntimeError(f"measuring numba's compile times in a fresh process failed: {done.stderr[-2000:]}")
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -746,7 +755,8 @@ def compile_rows(rows: Rows, case: RobotCase) -> None:
     times = compile_seconds(case.spec)
     for kernel, seconds in times.items():
         rows.info(NUMBA, case.name, "compile", "compile_time", seconds, "s", method=kernel,
-                  note="first call in a fresh process (numba.njit, cache=False): once per process, outside every timing")
+                  note="first call in a fresh process with an empty numba cache (a compile; later processes load the "
+                       "cache): outside every timing")
     rows.info(NUMBA, case.name, "compile", "compile_time", sum(times.values()), "s", method="total",
               note="every kernel above")
 
@@ -782,10 +792,11 @@ def selected_targets(targets: list[Target], libraries) -> tuple[list[Target], li
 
 def evaluate_fast_targets(out_dir, robots, libraries, sizes: FastSizes = FastSizes(), seed: int | None = None,
                           metadata: dict | None = None, stream=None, targets_file: Path = TARGETS_FILE,
-                          compile_times: bool = True) -> pd.DataFrame:
+                          compile_times: bool = True, frames: tuple[str, ...] = ()) -> pd.DataFrame:
     """Measure the targets of targets_file on every robot whose libraries are selected; write
     out_dir/fast_targets.csv (+ .meta.json) and out_dir/fast_targets.md; return the table.
-    compile_times: measure numba's first-call compile times in a fresh process (seconds to minutes)."""
+    compile_times: measure numba's first-call compile times in a fresh process (seconds to minutes).
+    frames: links judged with the soles in the selected-frames targets (each robot: those it has)."""
     from .cli import DEFAULT_SEED, ProgressLine
     from .results import run_metadata, write_summary
 
@@ -800,7 +811,7 @@ def evaluate_fast_targets(out_dir, robots, libraries, sizes: FastSizes = FastSiz
     started, rows = time.perf_counter(), Rows()
     with single_thread() as torch_threads:
         for i, robot in enumerate(robots):
-            case = RobotCase(robot, sizes, seed, rows, tables.get("rtb", {}).get("methods", ()))
+            case = RobotCase(robot, sizes, seed, rows, tables.get("rtb", {}).get("methods", ()), frames)
             if i == 0 and compile_times and NUMBA in libraries:
                 print(f"[fast_targets] numba compile times in a fresh process ({robot})", file=stream, flush=True)
                 compile_rows(rows, case)
@@ -905,6 +916,6 @@ def run_step(ctx) -> list[Path]:
     """The benchmark CLI's step: every robot of the run, its libraries, the profile's sizes."""
     evaluate_fast_targets(ctx.out, ctx.robots, ctx.libraries, FastSizes.from_profile(ctx.profile), seed=ctx.seed,
                           metadata=ctx.metadata("fast_targets"), stream=ctx.progress_stream,
-                          compile_times=ctx.profile.fast_compile_times)
+                          compile_times=ctx.profile.fast_compile_times, frames=ctx.frames)
     out = Path(ctx.out)
     return [out / "fast_targets.csv", out / "fast_targets.md"]
