@@ -149,3 +149,9 @@ def test_ik_step_resume_reuses_solves(tmp_path):
     again = read_table(step_ik(replace(ctx, resume=True))[0])
     assert first["time_s"].tolist() == again["time_s"].tolist()  # same measured times: reused
     assert not (tmp_path / ".tmp-checkpoint").exists()
+
+
+def test_frames_must_be_links_of_a_robot_of_the_run():
+    """--frames names links the fast-path FK target adds to the soles; a link no robot has is an error."""
+    done = _run("fast_targets", "--robot", "op3", "--frames", "no_such_link", "--library", "reference")
+    assert done.returncode == 2 and "--frames: no_such_link is a link of no robot of the run" in done.stderr

@@ -175,3 +175,18 @@ def test_unknown_robot_names_what_is_accepted():
     """A misspelled robot lists the registered and example-robot-data names and the file option."""
     with pytest.raises(ValueError, match=r"unknown robot 'op4'.*op3.*\.urdf/\.xacro"):
         resolve_robot("op4")
+
+
+def test_seven_joint_legs_are_redundant_full_pose_legs(tmp_path):
+    """A leg of more than six joints gets 6-D pose targets (redundant), and the lecture's LM reaches one."""
+    from reference_impl import solve_ik
+
+    spec = discover(write(tmp_path, "seven", biped(("z", "x", "y", "y", "y", "x", "z"))))
+    assert spec.leg_dof("left") == 7 and spec.full_pose("left") and spec.target_kind("left") == "pose"
+    robot = load_robot(spec.urdf)
+    q = np.array([spec.nominal_posture[j] for j in robot.joint_names])
+    robot.forward_kinematics(q)
+    target = robot.transform(spec.feet["left"])
+    target[:3, 3] += (0.02, 0.01, 0.02)
+    res = solve_ik(robot, spec.feet["left"], target, method="lm", q0=dict(spec.nominal_posture))
+    assert res.success and len(res.q) == 7

@@ -311,3 +311,9 @@ def test_whole_humanoid_every_link_fk_is_informational(other_robots_run):
     assert "reached" in parts(frame, "talos", "jacobian_batch_numpy_vs_pinocchio")
     assert (frame[(frame["robot"] == "talos") & (frame["metric"] == "bytes_written_per_config")]["value"]
             == len(reference_robot("talos").links) * 96).all()
+
+
+def test_frames_asked_for_join_the_soles():
+    """--frames: the selected-frames targets compute the soles and the asked links this robot has."""
+    case = ft.RobotCase("op3", TINY, SEED, ft.Rows(), (), frames=("l_knee_link", "a_link_op3_lacks"))
+    assert case.soles == ["l_leg_end", "r_leg_end", "l_knee_link"]
