@@ -20,8 +20,8 @@ from .results import read_metadata, read_table, summary_frame, summary_row
 # operation of timing.csv -> (what it computes, which joints count)
 OPERATIONS = {
     "fk_batch": ("FK of the two soles", "both legs"),
-    "jacobian_batch": ("Jacobian of the left sole", "left leg"),
-    "fk_tree_batch": ("FK of every link", "whole tree"),
+    "jacobian_batch": ("Jacobian of the left sole", "the left leg"),
+    "fk_tree_batch": ("FK of every link", "the whole tree"),
 }
 
 
@@ -29,7 +29,7 @@ def joint_count(spec: dict, scope: str) -> int | None:
     """Joints an operation moves on a robot (spec: RobotSpec.to_dict(), as in the metadata);
     None when the metadata does not say."""
     legs, tree = spec.get("leg_joints") or {}, spec.get("nominal_posture")
-    if scope == "whole tree":
+    if scope == "the whole tree":
         return len(tree) if tree else None
     if not {"left", "right"} <= set(legs):
         return None
@@ -53,7 +53,7 @@ def scaling_table(timing: pd.DataFrame, robot_specs: dict[str, dict]) -> pd.Data
             method=str(largest["method"]) if pd.notna(largest["method"]) else "",
             setting=joints, metric="time_per_config_median",
             value=float(largest["value"]), unit="s",
-            note=f"{what}; joints of the {scope}; batch N = {int(largest['setting'])}"))
+            note=f"{what}; joints of {scope}; batch N = {int(largest['setting'])}"))
     return summary_frame(rows)
 
 
@@ -68,14 +68,19 @@ def build(out_dir: Path) -> tuple[pd.DataFrame, dict] | None:
 
 
 def plot(table: pd.DataFrame) -> bytes | None:
-    """Time per configuration against joints, one panel per operation, a line per library."""
+    """Time per configuration against joints, one panel per operation whose joint count differs
+    across the robots, a line per library (None when no operation's does)."""
     from .plots import figure_png, plt
 
-    if table.empty or table["robot"].nunique() < 2:
+    # only the operations whose joint counts differ across the robots have a slope to show
+    varied = [op for op in OPERATIONS if table[table["operation"] == op]["setting"].astype(int).nunique() > 1]
+    if not varied:
         return None
-    fig, axes = plt.subplots(1, len(OPERATIONS), figsize=(13, 4.2), sharey=True)
+    fig, axes = plt.subplots(1, len(varied), figsize=(4.5 * len(varied) + 1, 4.2), sharey=True, squeeze=False)
+    axes = axes[0]
     libraries = sorted(table["library"].unique())
-    for ax, (operation, (what, scope)) in zip(axes, OPERATIONS.items()):
+    for ax, operation in zip(axes, varied):
+        what, scope = OPERATIONS[operation]
         part = table[table["operation"] == operation]
         for k, library in enumerate(libraries):
             line = part[part["library"] == library].sort_values("setting")
@@ -131,7 +136,7 @@ def report_section(out_dir: Path) -> str:
         wide = part.pivot_table(index="library", columns=["setting", "robot"], values="value", aggfunc="first")
         wide = wide.sort_index(axis=1)
         header = [f"{robot} ({int(joints)})" for joints, robot in wide.columns]
-        lines += [f"**{what}** (joints of the {scope} in brackets)", "",
+        lines += [f"**{what}** (joints of {scope} in brackets)", "",
                   "| library | " + " | ".join(header) + " |", "|---|" + "---|" * len(header)]
         for library, row in wide.iterrows():
             cells = ["—" if pd.isna(v) else f"{v * 1e6:.3g}" for v in row]
