@@ -41,11 +41,9 @@ from functools import lru_cache
 import numpy as np
 
 from reference_impl import Robot, load_robot, singularity
-from robots import get_robot_spec
+from robots import SIDES, get_robot_spec
 
 from .robot_models import reference_robot
-
-SIDES = ("left", "right")
 
 CONFIG_FAMILIES = ("random_configs",)
 TARGET_FAMILIES = (

@@ -23,8 +23,8 @@ The OP3 is not quite that leg: its hip-pitch axis passes d = 0.0001 m in front o
 hip-yaw axis (hip_roll x −0.024 + hip_pitch x 0.0241), and the sole is not at the
 ankle: the ankle-roll origin is 0.0241 m behind the ankle point (ank_roll origin
 (−0.0241, −0.019, 0)) and the sole (0.024, 0, −0.0305) from that origin. We keep
-Kajita's steps and make them exact for this geometry, with no iteration (round trip
-measured ≤ 1e-15 m and rad on 10 000 random in-limit configurations per leg):
+Kajita's steps and make them exact for this geometry, with no iteration (the FK round
+trip is exact to rounding; tests/test_analytic.py checks it):
 
   1. The ankle-roll link pose from the target (T · T_sole⁻¹), then A, the ankle
      point where the ankle pitch and roll axes meet: A = p_ankle_roll − R (b_x, 0, 0),
