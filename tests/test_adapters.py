@@ -56,6 +56,7 @@ def op3():
 
 # -- registry ---------------------------------------------------------------------------
 def test_registry_names_and_errors(op3):
+    """Every peer is registered, available and unavailable sets are disjoint, and unknown names are refused."""
     assert set(PEERS) | {"reference"} <= set(ADAPTERS)
     assert set(available_adapters()).isdisjoint(unavailable_adapters())
     with pytest.raises(ValueError, match="unknown adapter"):
@@ -65,6 +66,7 @@ def test_registry_names_and_errors(op3):
 
 @pytest.mark.parametrize("name", ["reference", *PEERS])
 def test_capabilities_are_data(name):
+    """Each adapter class carries its own name and a capabilities record of plain booleans."""
     cls = ADAPTERS[name]
     assert cls.name == name
     caps = dataclasses.asdict(cls.capabilities)
@@ -72,6 +74,7 @@ def test_capabilities_are_data(name):
 
 
 def test_cuda_adapter_reports_no_gpu(op3):
+    """Without a GPU the CUDA adapter refuses to build with "not run: no GPU"; with one it runs on the GPU."""
     reason = ADAPTERS["pytorch_kinematics_cuda"].unavailable_reason()  # no torch import outside bench/
     if reason == "":  # a machine with a GPU: the CUDA adapter runs (checked below against the reference)
         assert make_adapter("pytorch_kinematics_cuda", op3).capabilities.gpu
@@ -87,6 +90,7 @@ def test_cuda_adapter_reports_no_gpu(op3):
 # -- FK / Jacobian / mass against the reference -------------------------------------------
 @pytest.mark.parametrize("name", PEERS)
 def test_fk_and_jacobian_match_reference(name, case):
+    """Each peer's FK of every link and every Jacobian, single and batched, match the reference in bound."""
     spec, ref, Q = case
     adapter = get(name, spec)
     assert adapter.joint_names == ref.joint_names
@@ -105,6 +109,7 @@ def test_fk_and_jacobian_match_reference(name, case):
 
 @pytest.mark.parametrize("name", ["pinocchio", "placo", "mink"])
 def test_mass_and_com_include_the_root_link(name, case):
+    """Total mass is the URDF's sum, root link included, and the centre of mass matches the reference."""
     spec, ref, Q = case
     adapter = get(name, spec)
     urdf_mass = sum(float(m.get("value")) for m in ET.parse(spec.urdf).getroot().iter("mass"))
@@ -124,6 +129,7 @@ def test_pinocchio_fixed_base_mass_misses_the_root_link(op3):
 
 @pytest.mark.parametrize("name", ["pytorch_kinematics_cpu", "reference_batched", "pink", "roboticstoolbox"])
 def test_unsupported_mass_is_not_supported(name, op3):
+    """Adapters without mass support say so in their capabilities and raise NotSupported for total_mass."""
     adapter = get(name, op3)
     assert not adapter.capabilities.mass
     with pytest.raises(NotSupported):
@@ -132,6 +138,7 @@ def test_unsupported_mass_is_not_supported(name, op3):
 
 # -- joints by name, never by position ----------------------------------------------------
 def test_joint_map_permutes_by_name():
+    """JointMap scatters and gathers joint vectors by name and refuses a library order missing a joint."""
     names = ["a", "b", "c"]
     jm = JointMap.from_order(names, ["c", "a", "b"], "lib")
     assert jm.scatter(np.array([1.0, 2.0, 3.0]), 3).tolist() == [3.0, 1.0, 2.0]  # (c, a, b)
@@ -156,6 +163,7 @@ def shuffled_op3(op3, tmp_path_factory):
 
 @pytest.mark.parametrize("name", ["pinocchio", "placo", "pytorch_kinematics_cpu", "pink", "mink", "roboticstoolbox"])
 def test_shuffled_joint_order_is_mapped_by_name(name, op3, shuffled_op3):
+    """With joints in reverse document order, each peer's FK and Jacobian columns still match by name."""
     ref = make_adapter("reference", op3)
     adapter = get(name, shuffled_op3)
     assert sorted(adapter.joint_names) == sorted(ref.joint_names)
@@ -174,6 +182,7 @@ def test_shuffled_joint_order_is_mapped_by_name(name, op3, shuffled_op3):
 
 @pytest.mark.parametrize("name", PEERS)
 def test_a_known_joint_moves_only_its_leg(name, op3):
+    """Bending the left knee moves only the left sole and leaves a zero column in the right sole's Jacobian."""
     adapter = get(name, op3)
     q = np.zeros(len(adapter.joint_names))
     q[adapter.joint_names.index("l_knee")] = 0.7
@@ -186,6 +195,7 @@ def test_a_known_joint_moves_only_its_leg(name, op3):
 # -- bad input ------------------------------------------------------------------------------
 @pytest.mark.parametrize("name", ["reference", *PEERS])
 def test_unknown_frame_and_bad_q_raise_value_error(name, op3):
+    """Unknown frames and short or NaN joint vectors raise ValueError; an unknown IK method is NotSupported."""
     adapter = get(name, op3)
     q = np.zeros(len(adapter.joint_names))
     with pytest.raises(ValueError, match="unknown frame"):
@@ -223,6 +233,7 @@ def ik_problem(op3):
 
 @pytest.mark.parametrize("name, method", IK_CASES)
 def test_ik_reaches_fk_targets(name, method, op3, ik_problem):
+    """Each IK method keeps the other leg at q0, mostly succeeds, and every reported success reaches the target."""
     ref, Q, q0 = ik_problem
     adapter = get(name, op3)
     if method not in adapter.ik_methods:
@@ -249,6 +260,7 @@ def test_ik_reaches_fk_targets(name, method, op3, ik_problem):
 @pytest.mark.parametrize("name, method", [c for c in IK_CASES if c[1] != "analytic"] + [
     ("pink", "qp_daqp"), ("mink", "qp_daqp")])
 def test_ik_stops_at_max_iter(name, method, op3, ik_problem):
+    """With max_iter=2 every iterative IK stops within two iterations and reports no success."""
     ref, Q, q0 = ik_problem
     adapter = get(name, op3)
     target = ref.fk(Q[0], ["l_leg_end"])[0]
@@ -258,6 +270,7 @@ def test_ik_stops_at_max_iter(name, method, op3, ik_problem):
 
 @pytest.mark.parametrize("name", ["pinocchio", "placo", "pink", "mink"])
 def test_ik_own_loop_honours_time_limit(name, op3, ik_problem):
+    """A zero time limit stops an adapter's own IK loop before its first iteration, with a time-limit message."""
     ref, Q, q0 = ik_problem
     adapter = get(name, op3)
     target = ref.fk(Q[0], ["l_leg_end"])[0]
@@ -266,6 +279,7 @@ def test_ik_own_loop_honours_time_limit(name, op3, ik_problem):
 
 
 def test_pytorch_kinematics_ik_batch_matches_single(op3, ik_problem):
+    """pytorch-kinematics' batched IK returns one successful outcome per target, each reaching its target."""
     ref, Q, q0 = ik_problem
     adapter = get("pytorch_kinematics_cpu", op3)
     targets = ref.fk_batch(Q, ["r_leg_end"])[:, 0]
@@ -277,6 +291,7 @@ def test_pytorch_kinematics_ik_batch_matches_single(op3, ik_problem):
 
 
 def test_analytic_ik_batched_matches_single_and_is_only_for_feet(op3, ik_problem):
+    """Batched closed-form IK equals the single one, fails out of reach, and is refused for a non-foot frame."""
     ref, Q, q0 = ik_problem
     batched = get("reference_batched", op3)
     if "analytic" not in batched.ik_methods or "analytic" not in ref.ik_methods:

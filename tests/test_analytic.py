@@ -46,6 +46,7 @@ def sole_errors(robot, name, side, q_leg, T):
 @pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("side", SIDES)
 def test_round_trip_10000_configurations(robots, name, side):
+    """For random in-limit targets the closed form succeeds, reaches each sole pose and recovers the angles."""
     q_true, T = leg_targets(robots[name], name, side, 10_000, seed=2024)
     out = leg_ik_batch(closed_form_leg(name, side), T)
     position, rotation = sole_errors(robots[name], name, side, out.q, T)
@@ -139,6 +140,7 @@ def test_textbook_equals_kajita_ik_leg(robots, side):
 
 
 def test_unreachable_targets_fail_cleanly():
+    """Targets beyond the leg's reach fail with "out of reach" and a finite, straight-knee clipped answer."""
     robot = load_robot(get_robot_spec("op3").urdf)
     robot.forward_kinematics(dict(get_robot_spec("op3").nominal_posture))
     far = robot.transform("l_leg_end")
@@ -170,6 +172,7 @@ def test_knee_limit_violation_fails_with_a_message():
 
 
 def test_scalar_equals_batch():
+    """The single-target closed form returns exactly the batch's angles and branch, in leg-joint order."""
     robot = load_robot(get_robot_spec("op3").urdf)
     _, T = leg_targets(robot, "op3", "right", 30, seed=11)
     out = op3_batch("right", T)
@@ -182,6 +185,7 @@ def test_scalar_equals_batch():
 
 
 def test_op3_geometry_is_read_from_the_model():
+    """OP3's leg geometry (hip offset, thigh, shank, sole, axis signs, yaw origin) is read from its URDF."""
     left, right = closed_form_leg("op3", "left"), closed_form_leg("op3", "right")
     assert left.hip_offset == pytest.approx(0.0001, abs=1e-15)  # -0.024 + 0.0241
     np.testing.assert_allclose(left.thigh, [0.0, -0.11015], atol=0)
@@ -211,6 +215,7 @@ def test_offset_hip_needs_the_exact_form():
     ("l_knee_link", [0.0, 0.01, -0.11015], "y offsets along the pitch axes"),
 ])
 def test_geometry_without_a_closed_form_is_refused(link, b, match):
+    """Legs whose hip or ankle axes do not meet, or with y offsets along the pitch axes, are refused."""
     robot = load_robot(get_robot_spec("op3").urdf)
     robot.link(link).b = np.array(b)
     with pytest.raises(ValueError, match=match):
@@ -224,11 +229,13 @@ def test_geometry_without_a_closed_form_is_refused(link, b, match):
     (np.eye(3), "4×4"),
 ])
 def test_bad_targets(target, match):
+    """Non-finite, non-orthonormal, reflected or non-4×4 targets are refused with a ValueError saying which."""
     with pytest.raises(ValueError, match=match):
         op3_single("left", target)
 
 
 def test_bad_batch_and_side():
+    """A batch names its non-finite target or bad shape, an unknown side is refused, and leg_ik fails quietly."""
     targets = np.tile(np.eye(4), (3, 1, 1))
     targets[2, 0, 3] = np.inf
     with pytest.raises(ValueError, match=r"targets\[2\] has a non-finite entry"):

@@ -65,6 +65,7 @@ def recursive(robot, Q, links):
 @pytest.mark.parametrize("name", ["mixed", "op3", "textbook_biped"])
 @pytest.mark.parametrize("n", [1, 1000])
 def test_batch_equals_recursive(robots, name, n):
+    """Batched FK of every link and batched Jacobians equal the recursive path, for one state or many."""
     robot = robots[name]
     Q = random_states(robot, n, seed=n)
     links = [name for name in robot.link_names[1:] if robot.route_joints(name)]
@@ -101,6 +102,7 @@ def test_mixed_robot_by_hand(robots):
 
 
 def test_batch_leaves_robot_state_alone(robots):
+    """Batched FK and Jacobians leave the robot's joint angles and link poses untouched."""
     robot = robots["op3"]
     robot.forward_kinematics(np.full(robot.dof, 0.1))
     before = robot.transform("l_leg_end")
@@ -117,6 +119,7 @@ def test_batch_leaves_robot_state_alone(robots):
     ("angles", "shape"),
 ])
 def test_bad_joint_arrays(robots, Q, match):
+    """Misshapen, non-numeric or non-finite joint arrays are refused by batched FK and Jacobian alike."""
     with pytest.raises(ValueError, match=match):
         robots["op3"].forward_kinematics_batch(Q)
     with pytest.raises(ValueError, match=match):
@@ -124,11 +127,13 @@ def test_bad_joint_arrays(robots, Q, match):
 
 
 def test_jacobian_batch_unknown_link(robots):
+    """The batched Jacobian names an unknown link in its ValueError."""
     with pytest.raises(ValueError, match="unknown link 'l_toe'"):
         robots["op3"].jacobian_batch(np.zeros((1, 12)), "l_toe")
 
 
 def test_rotation_angle_batch_matches_scalar():
+    """rotation_angle_batch equals the scalar rotation_angle and recovers known angles, near 0 and π too."""
     rng = np.random.default_rng(5)
     axes = rng.normal(size=(200, 3))
     axes /= np.linalg.norm(axes, axis=1, keepdims=True)

@@ -37,6 +37,7 @@ def table(op3, sample):
 
 
 def test_schema_and_every_pair(table, sample):
+    """The table has the schema's columns and one row per library pair, quantity and statistic."""
     assert list(table.columns) == COLUMNS and set(REQUIRED) <= set(table.columns)
     names = list(ADAPTERS)
     pairs = set(zip(table.library_a, table.library_b))
@@ -50,6 +51,7 @@ def test_schema_and_every_pair(table, sample):
 
 
 def test_computed_cells_are_small_and_nan_cells_say_why(table):
+    """Computed cells are finite, non-negative and within bounds; NaN cells are exactly those with a note."""
     computed = table[table.note == ""]
     assert len(computed) > 0 and np.isfinite(computed.value).all()
     assert (computed.value >= 0).all()
@@ -62,6 +64,7 @@ def test_computed_cells_are_small_and_nan_cells_say_why(table):
 
 
 def test_unsupported_and_unavailable_cells(table):
+    """Unsupported mass reads "not supported", reference vs Pinocchio is exact, and a missing GPU is noted."""
     pk_mass = table[(table.library_b == "pytorch_kinematics_cpu") & (table.quantity == "total_mass")]
     assert (pk_mass.note == "not supported").all()
     exact = table[(table.library_a == "reference") & (table.library_b == "pinocchio")]
@@ -72,6 +75,7 @@ def test_unsupported_and_unavailable_cells(table):
 
 
 def test_adapter_instances_and_failures_become_cells(op3, sample):
+    """Adapter instances are accepted; one whose FK raises gets noted NaN cells, its other quantities computed."""
     class Broken(ReferenceAdapter):
         name = "broken"
 
@@ -86,5 +90,6 @@ def test_adapter_instances_and_failures_become_cells(op3, sample):
 
 
 def test_bad_configurations_raise(op3):
+    """Configurations of the wrong width are refused with ValueError."""
     with pytest.raises(ValueError):
         run_conformance(op3, ["reference", "pinocchio"], np.zeros((3, 5)), ["l_leg_end"])

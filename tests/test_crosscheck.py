@@ -89,12 +89,14 @@ def _check_poses_and_jacobians(name, spec, frames, n=N_CONFIGS):
 
 @pytest.mark.parametrize("name", ["pinocchio", "placo", "pytorch_kinematics_cpu", "pink", "mink", "roboticstoolbox"])
 def test_op3_legs_poses_and_sole_jacobians(name):
+    """On random OP3 configurations each peer's link poses and sole Jacobians match the reference."""
     spec = get_robot_spec("op3")
     _check_poses_and_jacobians(name, spec, list(spec.feet.values()))
 
 
 @pytest.mark.parametrize("name", ["pinocchio", "placo", "mink"])
 def test_op3_legs_mass_and_centre_of_mass(name):
+    """OP3's mass is body plus both legs, and each peer's total mass and centre of mass match the reference."""
     spec = get_robot_spec("op3")
     reference = make_adapter("reference", spec)
     peer = _adapter(name, spec)
@@ -107,6 +109,7 @@ def test_op3_legs_mass_and_centre_of_mass(name):
 @pytest.mark.skipif(not SHARED_URDF.is_file(), reason="../shared/reference is absent")
 @pytest.mark.parametrize("name", ["pinocchio", "pytorch_kinematics_cpu"])
 def test_full_upstream_op3(name):
+    """On the full upstream OP3 (arms, head) poses and Jacobians match the reference, Pinocchio's mass too."""
     spec = _spec_for(SHARED_URDF, "op3_upstream", {"left": "l_ank_roll_link", "right": "r_ank_roll_link"})
     frames = ["l_ank_roll_link", "r_ank_roll_link", "l_el_link", "head_tilt_link"]
     reference, peer, Q = _check_poses_and_jacobians(name, spec, frames, n=50)

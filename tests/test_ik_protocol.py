@@ -40,6 +40,7 @@ def by_library(runs, name):
 
 
 def test_judge_exact_configuration_succeeds(tiny_reachable):
+    """judge accepts the configuration that made the target, with errors at rounding level."""
     robot, w = reference_robot("op3"), tiny_reachable
     verdict = judge(robot, w.q[0], w.frames[0], w.targets[0], TOLERANCE_PROFILES["strict"], 1e-6)
     assert "failure_kind" not in verdict
@@ -56,12 +57,14 @@ def test_judge_exact_configuration_succeeds(tiny_reachable):
     ],
 )
 def test_judge_failures(tiny_reachable, change, kind):
+    """judge names the failure: out of limits, non-finite, wrong length, or inaccurate."""
     robot, w = reference_robot("op3"), tiny_reachable
     verdict = judge(robot, change(w.q[0].copy()), w.frames[0], w.targets[0], TOLERANCE_PROFILES["loose"], 1e-6)
     assert verdict["failure_kind"] == kind
 
 
 def test_loose_profile_accepts_small_error(tiny_reachable):
+    """A small error passes the loose tolerance profile and fails the strict one as inaccurate."""
     robot, w = reference_robot("op3"), tiny_reachable
     q = w.q[0].copy()
     q[robot.joint_index("l_ank_roll")] += 1e-4  # ~1e-4 rad and a few µm off
@@ -73,6 +76,7 @@ def test_loose_profile_accepts_small_error(tiny_reachable):
 
 
 def test_oracle_succeeds_and_unreachable_fails(tiny_reachable, tiny_unreachable):
+    """An oracle solves every reachable target with a correct flag and fails every unreachable one."""
     runs, status = run([FakeAdapter], [tiny_reachable, tiny_unreachable], policies=("nominal", "random"))
     assert list(runs.columns) == list(RUN_COLUMNS) and status == []
     assert len(runs) == 2 * (len(tiny_reachable) + len(tiny_unreachable))
@@ -85,6 +89,7 @@ def test_oracle_succeeds_and_unreachable_fails(tiny_reachable, tiny_unreachable)
 
 
 def test_misbehaving_libraries_give_failure_rows_and_the_run_completes(tiny_reachable):
+    """Raising, NaN, lying and limit-breaking libraries get failure rows of their kind, charged the time limit."""
     classes = [RaisingAdapter, NaNAdapter, LiarAdapter, LimitBreakerAdapter, FakeAdapter]
     runs, _ = run(classes, [tiny_reachable])
     n = len(tiny_reachable)
@@ -102,6 +107,7 @@ def test_misbehaving_libraries_give_failure_rows_and_the_run_completes(tiny_reac
 
 
 def test_a_library_that_sleeps_past_the_limit_is_abandoned_then_skipped(tiny_reachable):
+    """A library that hangs is abandoned at the time limit, then skipped after repeated hangs; the next one runs."""
     start = time.perf_counter()
     runs, _ = run([SleeperAdapter, FakeAdapter], [tiny_reachable])
     elapsed = time.perf_counter() - start
@@ -115,6 +121,7 @@ def test_a_library_that_sleeps_past_the_limit_is_abandoned_then_skipped(tiny_rea
 
 
 def test_a_solve_returning_after_the_limit_is_a_time_limit_failure(tiny_reachable):
+    """A correct answer returned after the time limit is a time-limit failure, its errors still judged."""
     runs, _ = run([SlowAdapter], [tiny_reachable])
     assert (runs["failure_kind"] == "time_limit").all()
     assert (runs["time_s"] > FAST.time_limit).all()
@@ -122,6 +129,7 @@ def test_a_solve_returning_after_the_limit_is_a_time_limit_failure(tiny_reachabl
 
 
 def test_a_native_batch_solver_gets_one_call_per_frame_and_per_target_times(tiny_reachable):
+    """A batch solver gets one call per frame; rows stay in target order and share the call's time."""
     adapters = []
 
     def make():
@@ -143,6 +151,7 @@ def test_a_native_batch_solver_gets_one_call_per_frame_and_per_target_times(tiny
 
 
 def test_a_failing_batch_call_gives_a_failure_row_per_target(tiny_reachable):
+    """A batch call that raises, returns too few outcomes or hangs gives a failure row for each target."""
     runs, _ = run([BatchRaisingAdapter, BatchShortAdapter, BatchSleeperAdapter, FakeAdapter], [tiny_reachable])
     n = len(tiny_reachable)
     assert len(runs) == 4 * n
@@ -159,6 +168,7 @@ def test_a_failing_batch_call_gives_a_failure_row_per_target(tiny_reachable):
 
 
 def test_unavailable_and_ik_less_libraries_are_status_rows(tiny_reachable):
+    """Unavailable, broken and IK-less libraries become status rows, carried into the summary as NaN."""
     def no_gpu():
         raise AdapterUnavailable("not run: no GPU")
 
@@ -180,6 +190,7 @@ def test_unavailable_and_ik_less_libraries_are_status_rows(tiny_reachable):
 
 
 def test_resume_reuses_finished_groups(tiny_reachable):
+    """Resuming with the same settings reuses finished rows without solving; other settings solve again."""
     runs, _ = run([FakeAdapter], [tiny_reachable])
     calls = []
 
@@ -198,6 +209,7 @@ def test_resume_reuses_finished_groups(tiny_reachable):
 
 
 def test_progress_and_checkpoint_callbacks(tiny_reachable):
+    """The progress callback reaches the total and the checkpoint callback gets each finished group's rows."""
     seen, checkpoints = [], []
     run([FakeAdapter], [tiny_reachable], progress=lambda done, total, label: seen.append((done, total)),
         on_group_done=lambda rows: checkpoints.append(len(rows)))
@@ -209,12 +221,14 @@ def test_progress_and_checkpoint_callbacks(tiny_reachable):
 
 
 def test_shifted_geometric_mean():
+    """shifted_geometric_mean is the geometric mean at shift 0, keeps equal values, and is NaN when empty."""
     assert shifted_geometric_mean([2.0, 8.0], 0.0) == pytest.approx(4.0)
     assert shifted_geometric_mean([1e-6] * 3, 1e-5) == pytest.approx(1e-6)
     assert np.isnan(shifted_geometric_mean([], 1e-5))
 
 
 def test_summary_schema_and_metrics(tiny_reachable):
+    """The summary has the schema and the right success, flag, limit-violation and normalised-time metrics."""
     runs, status = run([FakeAdapter, LiarAdapter, LimitBreakerAdapter], [tiny_reachable])
     summary = summarize_runs(runs, FAST, status)
     assert tuple(summary.columns) == SUMMARY_COLUMNS

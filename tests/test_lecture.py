@@ -26,6 +26,7 @@ def _row(rows, approach):
 
 
 def test_textbook_foot_lift_speeds_match_the_slide():
+    """The textbook foot-lift joint speeds equal the slide's; other joints stay still and inv agrees with solve."""
     rows = speeds.linear_algebra_rows(make_leg("textbook_biped"), "bent")
     solve = _row(rows, "solve")
     computed = [solve[c] for c in speeds.SAGITTAL_COLUMNS]
@@ -47,6 +48,7 @@ def test_lifting_without_turning_keeps_the_pitch_sum_zero(robot):
 
 @pytest.mark.parametrize("robot", ["textbook_biped", "op3"])
 def test_straight_leg_is_recorded_never_raised(robot):
+    """On a straight leg every approach's outcome is recorded, errors included; least squares miss the lift."""
     leg = make_leg(robot)
     rows = speeds.linear_algebra_rows(leg, "straight")
     rows += speeds.ik_step_rows(leg, "straight", [("reference", _reference(robot), "")])
@@ -69,6 +71,7 @@ def _reference(robot):
 
 
 def test_newton_diverges_and_lm_stays_in_range_on_a_short_sweep():
+    """On the textbook sweep Newton's knee runs past two turns while LM stays within a half turn and limits."""
     sweep = newton_vs_lm.make_sweep("textbook_biped", n_targets=21)  # the slide's 0 … 0.4 m, 20 mm steps
     knee = {m: max(abs(r["knee_deg"]) for r in newton_vs_lm.reference_sweep(sweep, m)) for m in ("newton", "lm")}
     assert knee["newton"] > 2 * 180.0
@@ -95,6 +98,7 @@ def test_lecture_loop_keeps_the_raw_angles_that_solve_ik_wraps(method):
 
 
 def test_newton_raw_angles_leave_the_circle_past_the_singularity():
+    """Past the singularity Newton's raw, unwrapped knee angle exceeds a full turn."""
     sweep = newton_vs_lm.make_sweep("textbook_biped", n_targets=41)
     rows = newton_vs_lm.reference_sweep(sweep, "newton")
     assert max(abs(r["knee_deg"]) for r in rows) > 360.0  # a wrapped angle never could
@@ -103,6 +107,7 @@ def test_newton_raw_angles_leave_the_circle_past_the_singularity():
 @pytest.mark.parametrize("robot", ["op3", "textbook_biped"])
 @pytest.mark.parametrize("family", list(singular.FAMILIES))
 def test_each_singular_family_is_flagged_by_rank_and_sigma_min(robot, family):
+    """At each singular family the leg Jacobian loses rank and is flagged and classified; just away it is not."""
     leg = make_leg(robot)
     nominal = singular.measure_values(leg.jacobian(leg.nominal()))
     rows = singular.family_sweep(leg, family, np.array([0.0, 0.1]))
@@ -116,6 +121,7 @@ def test_each_singular_family_is_flagged_by_rank_and_sigma_min(robot, family):
 
 
 def test_aligned_families_are_collinear_axes_inside_the_op3_limits():
+    """OP3's aligned-axis singular postures put the two axes on one line, within the joint limits."""
     leg = make_leg("op3")
     for family, roles in singular.ALIGNED_ROLES.items():
         q = singular.singular_posture(leg, family)
@@ -127,6 +133,7 @@ def test_aligned_families_are_collinear_axes_inside_the_op3_limits():
 
 
 def test_run_lecture_quick_writes_every_output_and_the_report_section(tmp_path):
+    """A quick run writes every table, sidecar and figure, and a report section that links them all."""
     frames = run_lecture(tmp_path, LECTURE_ROBOTS, quick=True)
     for name, frame in frames.items():
         assert (tmp_path / f"{name}.csv").is_file() and (tmp_path / f"{name}.meta.json").is_file()
@@ -142,6 +149,7 @@ def test_run_lecture_quick_writes_every_output_and_the_report_section(tmp_path):
 
 
 def test_report_section_says_what_is_missing(tmp_path):
+    """Without outputs the report section says "Not run"."""
     assert "Not run" in report_section(tmp_path)
 
 

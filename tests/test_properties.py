@@ -23,6 +23,7 @@ def _configurations():
 @settings(max_examples=60, deadline=None)
 @given(q=_configurations())
 def test_every_link_rotation_is_proper(q):
+    """At any in-limit configuration every link's rotation is orthonormal with determinant 1."""
     ROBOT.forward_kinematics(q)
     for link in ROBOT.link_names:
         R = ROBOT.transform(link)[:3, :3]
@@ -38,6 +39,7 @@ def _pose_difference(T_a, T_b):
 @settings(max_examples=40, deadline=None)
 @given(q=_configurations(), side=st.sampled_from(["left", "right"]))
 def test_jacobian_columns_are_finite_differences_of_fk(q, side):
+    """Each sole Jacobian column equals the central finite difference of FK along its joint."""
     frame = OP3.feet[side]
     ROBOT.forward_kinematics(q)
     J = ROBOT.jacobian(frame)
@@ -64,6 +66,7 @@ def test_jacobian_columns_are_finite_differences_of_fk(q, side):
     angle=st.one_of(st.floats(-np.pi, np.pi), st.sampled_from([np.pi, -np.pi, 0.0, 1e-9])),
 )
 def test_log_map_inverts_rodrigues(axis, angle):
+    """rotation_log inverts rodrigues within angle π, and rotation_angle gives the absolute angle, at ±π too."""
     a = np.asarray(axis) / np.linalg.norm(axis)
     R = rodrigues(a, angle)
     omega = rotation_log(R)

@@ -20,6 +20,7 @@ ROW = dict(library="lib", library_version="1.0", robot="op3", operation="fk", me
 
 
 def test_summary_rows_follow_the_schema():
+    """Summary rows take the schema's columns, settings become text, and a non-ok status has a NaN value."""
     frame = summary_frame([summary_row(**ROW, value=1e-6, setting=1),
                            summary_row(**ROW, value=5.0, status="not run: no GPU")])
     assert tuple(frame.columns) == SUMMARY_COLUMNS
@@ -38,12 +39,14 @@ def test_summary_rows_follow_the_schema():
     ],
 )
 def test_validate_summary_rejects_bad_tables(change, message):
+    """validate_summary rejects missing columns or values, unknown units, empty cells and non-ok values."""
     frame = summary_frame([summary_row(**ROW, value=1.0)])
     with pytest.raises(ValueError, match=message):
         validate_summary(change(frame))
 
 
 def test_metadata_has_the_run_facts():
+    """run_metadata records date, CPU, Python, platform, commit, seed, profile and versions, plus extras."""
     meta = run_metadata(seed=5, profile="quick", step="timing", extra={"x": 1})
     for key in ("utc_date", "cpu", "cpu_count", "python", "platform", "git_commit", "seed", "profile", "versions"):
         assert meta[key] not in ("", None), key
@@ -52,6 +55,7 @@ def test_metadata_has_the_run_facts():
 
 
 def test_write_and_read_round_trip(tmp_path):
+    """A summary round-trips with empty text, text settings, full float precision and a metadata sidecar."""
     frame = summary_frame([summary_row(**ROW, value=1.25e-7, method="", setting=100),
                            summary_row(**ROW, value=0.0, status="not installed: placo")])
     path = write_summary(frame, tmp_path / "timing.csv", run_metadata(seed=1, profile="quick", step="t"))
@@ -65,6 +69,7 @@ def test_write_and_read_round_trip(tmp_path):
 
 
 def test_interrupted_write_keeps_the_old_file(tmp_path, monkeypatch):
+    """An interrupted atomic write leaves the old file intact and no temporary file behind."""
     path = atomic_write_text(tmp_path / "a.csv", "old\n")
 
     def fail(*args):
@@ -79,6 +84,7 @@ def test_interrupted_write_keeps_the_old_file(tmp_path, monkeypatch):
 
 
 def test_write_table_keeps_other_columns(tmp_path):
+    """write_table writes any columns with JSON-safe metadata, and empty text cells read back empty."""
     frame = pd.DataFrame({"a": [1, 2], "b": ["x", ""]})
     path = write_table(frame, tmp_path / "t.csv", {"seed": np.int64(3), "where": Path("/x")})
     assert json.loads(metadata_path(path).read_text()) == {"seed": 3, "where": "/x"}
@@ -97,6 +103,7 @@ def _benchmark(library, operation, n, median, method=""):
 
 
 def test_timing_frame_per_config_and_not_run_rows():
+    """timing_frame gives per-configuration times, and status rows for skipped or failed benchmarks."""
     report = {"benchmarks": [_benchmark("reference", "fk_batch", 100, 2e-3), _benchmark("reference", "ik", 1, 1e-3,
                                                                                        "newton")]}
     outcomes = [
@@ -145,6 +152,7 @@ def test_timing_step_end_to_end(tmp_path):
 
 
 def test_gzip_table_round_trip(tmp_path):
+    """A .csv.gz table is gzip-compressed, has a plain .meta.json sidecar, and round-trips its cells."""
     frame = pd.DataFrame({"x": [0.1, 1e-300], "name": ["a", ""]})
     path = write_table(frame, tmp_path / "runs.csv.gz", {"step": "ik"})
     assert path.read_bytes()[:2] == b"\x1f\x8b"  # gzip magic
@@ -154,6 +162,7 @@ def test_gzip_table_round_trip(tmp_path):
 
 
 def test_git_commit_is_dirty_for_code_changes_not_for_results(tmp_path):
+    """git_commit is marked "+dirty" for changed code, not for rewritten files under results/."""
     import subprocess
 
     from bench.results import git_commit

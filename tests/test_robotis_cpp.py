@@ -55,6 +55,7 @@ def cpp_model(ours):
 
 
 def test_fk_matches_cpp(ours, cpp_model):
+    """Our frames sit exactly the knee offset from the C++ FK's, and match it with the C++ knee origin put in."""
     rows = read("fk_cases.csv")
     Q = np.zeros((len(rows), ours.dof))
     for joint in OP3.joint_names:

@@ -77,11 +77,13 @@ def assert_same(a, b, where=""):
 # --- registry ------------------------------------------------------------------------------
 
 def test_robot_names():
+    """The registry lists op3 and the textbook biped, in sorted order."""
     names = robot_names()
     assert {"op3", "textbook_biped"} <= set(names) and list(names) == sorted(names)
 
 
 def test_unknown_robot_lists_known_names():
+    """Asking for an unknown robot raises a ValueError that lists every known name."""
     with pytest.raises(ValueError) as err:
         get_robot_spec("atlas")
     for name in robot_names():
@@ -89,6 +91,7 @@ def test_unknown_robot_lists_known_names():
 
 
 def test_spec_is_read_only():
+    """A RobotSpec is frozen and its nominal posture cannot be modified."""
     with pytest.raises(dataclasses.FrozenInstanceError):
         OP3.name = "other"
     with pytest.raises(TypeError):
@@ -96,6 +99,7 @@ def test_spec_is_read_only():
 
 
 def test_op3_spec_fields():
+    """The OP3 spec names its base, files, feet and leg joints by role, right leg's joints first."""
     assert OP3.name == "op3" and OP3.base_link == "body_link"
     assert OP3.urdf.name == "op3_legs.urdf" and OP3.xacro.name == "op3_legs.urdf.xacro"
     assert dict(OP3.feet) == {"left": "l_leg_end", "right": "r_leg_end"}
@@ -108,6 +112,7 @@ def test_op3_spec_fields():
 
 @pytest.mark.parametrize("spec", SPECS, ids=SPEC_IDS)
 def test_files_exist_and_name_the_urdf_frames(spec):
+    """Each URDF's only root is the base, and each leg is a revolute chain ending in a fixed, massless foot."""
     assert spec.urdf.is_file()
     assert spec.xacro is None or spec.xacro.is_file()
     urdf = parse_urdf(spec.urdf)
@@ -127,6 +132,7 @@ def test_files_exist_and_name_the_urdf_frames(spec):
 
 @pytest.mark.parametrize("spec", SPECS, ids=SPEC_IDS)
 def test_urdf_has_no_meshes_or_simulator_tags(spec):
+    """Committed URDFs carry no visual, collision, mesh, gazebo or transmission elements."""
     root = ET.parse(spec.urdf).getroot()
     for tag in ("visual", "collision", "mesh", "gazebo", "transmission"):
         assert root.find(f".//{tag}") is None, tag
@@ -134,6 +140,7 @@ def test_urdf_has_no_meshes_or_simulator_tags(spec):
 
 @pytest.mark.parametrize("spec", [s for s in SPECS if s.xacro], ids=[s.name for s in SPECS if s.xacro])
 def test_committed_urdf_matches_its_xacro(spec, tmp_path, monkeypatch):
+    """Expanding each xacro from any working directory gives exactly the committed, GENERATED URDF."""
     monkeypatch.chdir(tmp_path)  # includes must resolve relative to the xacro, not the cwd
     text = expand_xacro(spec.xacro)
     assert "GENERATED" in text and str(spec.xacro.parent) not in text
@@ -142,6 +149,7 @@ def test_committed_urdf_matches_its_xacro(spec, tmp_path, monkeypatch):
 
 @pytest.mark.parametrize("spec", SPECS, ids=SPEC_IDS)
 def test_nominal_posture_within_limits(spec):
+    """Each robot's nominal posture sets every joint, strictly inside its limits."""
     joints = parse_urdf(spec.urdf)["joints"]
     assert set(spec.nominal_posture) == set(spec.joint_names)
     for name, q in spec.nominal_posture.items():
@@ -150,6 +158,7 @@ def test_nominal_posture_within_limits(spec):
 
 
 def test_op3_limits_are_the_cpp_limits():
+    """OP3's joint limits are those of ROBOTIS's C++ kinematics, the knees' asymmetric ranges included."""
     pi = math.pi
     expected = {"hip_yaw": (-0.45 * pi, 0.45 * pi), "hip_roll": (-0.3 * pi, 0.3 * pi),
                 "hip_pitch": (-0.4 * pi, 0.4 * pi), "ank_pitch": (-0.45 * pi, 0.45 * pi),
@@ -166,6 +175,7 @@ def test_op3_limits_are_the_cpp_limits():
 
 
 def test_op3_leg_end_frames():
+    """OP3's leg_end frames hang off the ankle roll links at the sole offset, without rotation."""
     joints = parse_urdf(OP3.urdf)["joints"]
     for side in "lr":
         joint = joints[f"{side}_leg_end_joint"]
@@ -174,6 +184,7 @@ def test_op3_leg_end_frames():
 
 
 def test_textbook_biped_is_kajitas():
+    """The textbook biped has Kajita's joint axes, link offsets and total mass."""
     spec = get_robot_spec("textbook_biped")
     urdf = parse_urdf(spec.urdf)
     axes = {"hip_yaw": (0, 0, 1), "hip_roll": (1, 0, 0), "hip_pitch": (0, 1, 0),
@@ -192,6 +203,7 @@ def test_textbook_biped_is_kajitas():
 
 @pytest.mark.parametrize("spec", SPECS, ids=SPEC_IDS)
 def test_pinocchio_loads_and_nominal_soles_are_flat(spec):
+    """Pinocchio loads each URDF with its twelve joints and finds both soles flat at the nominal posture."""
     pin = pytest.importorskip("pinocchio")
     model = pin.buildModelFromUrdf(str(spec.urdf))
     data = model.createData()
@@ -208,6 +220,7 @@ def test_pinocchio_loads_and_nominal_soles_are_flat(spec):
 
 @pytest.mark.parametrize("spec", SPECS, ids=SPEC_IDS)
 def test_placo_loads(spec):
+    """PlaCo loads each URDF with its joints and foot frames."""
     placo = pytest.importorskip("placo")
     robot = placo.RobotWrapper(str(spec.urdf))  # a file path; a folder means folder/robot.urdf
     assert set(robot.joint_names()) == set(spec.joint_names)
@@ -217,6 +230,7 @@ def test_placo_loads(spec):
 
 @pytest.mark.parametrize("spec", SPECS, ids=SPEC_IDS)
 def test_pytorch_kinematics_loads(spec):
+    """pytorch-kinematics loads each URDF, finds the fixed foot frames and builds each leg's chain in order."""
     pk = pytest.importorskip("pytorch_kinematics")
     chain = pk.build_chain_from_urdf(spec.urdf.read_bytes())
     assert set(chain.get_joint_parameter_names()) == set(spec.joint_names)
@@ -236,6 +250,7 @@ def upstream():
 
 
 def test_op3_legs_equal_upstream(upstream):
+    """OP3's leg joints, links and inertials equal the upstream URDF's, with no other links."""
     ours = parse_urdf(OP3.urdf)
     for name in OP3.joint_names:
         mine, theirs = ours["joints"][name], upstream["joints"][name]

@@ -17,6 +17,7 @@ STRAIGHT, YAW_ROLL, ROLL_ROLL = FAMILIES
 
 # -- measures on matrices with known answers -------------------------------------------------
 def test_measures_of_a_known_square_matrix():
+    """On a diagonal matrix every measure (det, rank, pivots, σ_min, condition...) has its known value."""
     J = np.diag([4.0, 2.0, 0.5])
     m = measures(J)
     assert m["det"] == pytest.approx(4.0) and m["rank"] == 3
@@ -26,6 +27,7 @@ def test_measures_of_a_known_square_matrix():
 
 
 def test_lu_pivots_partial_pivoting():
+    """lu_pivots uses partial pivoting, and the product of its pivots is the absolute determinant."""
     A = np.array([[1e-20, 1.0], [1.0, 1.0]])  # no pivoting would give pivots 1e-20 and -1e20
     np.testing.assert_allclose(lu_pivots(A), [1.0, 1.0])
     rng = np.random.default_rng(0)
@@ -34,6 +36,7 @@ def test_lu_pivots_partial_pivoting():
 
 
 def test_measures_of_rank_deficient_and_non_square_matrices():
+    """The measures flag a rank-deficient square matrix and handle tall and wide ones, row rank loss too."""
     rng = np.random.default_rng(1)
     J = rng.normal(size=(6, 6))
     J[:, 5] = J[:, 0] - 2 * J[:, 3]  # rank 5
@@ -55,6 +58,7 @@ def test_measures_of_rank_deficient_and_non_square_matrices():
 
 @pytest.mark.parametrize("J", [np.full((6, 6), np.nan), np.zeros(6), np.zeros((0, 6))])
 def test_measures_bad_input(J):
+    """measures refuses non-finite, one-dimensional and empty Jacobians with ValueError."""
     with pytest.raises(ValueError, match="J"):
         measures(J)
 
@@ -99,6 +103,7 @@ def leg_jacobian(robot, name, side, q_leg):
 @pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("side", ["left", "right"])
 def test_families_are_singular_and_classified(name, side):
+    """Each singular family's posture has a rank-5 Jacobian and is classified as it; a regular one is not."""
     robot = load_robot(get_robot_spec(name).urdf)
     for family, q in family_postures(name, side).items():
         m = measures(leg_jacobian(robot, name, side, q))
@@ -125,6 +130,7 @@ def test_parallel_but_offset_axes_are_not_a_singularity():
 
 
 def test_near_a_straight_knee():
+    """A knee near straight is classified with its distance within the tolerance, and not below it."""
     spec = get_robot_spec("op3")
     robot = load_robot(spec.urdf)
     q = np.array([0.0, 0.0, -1e-4, 2e-4, 1e-4, 0.0])  # left knee 2e-4 rad from straight
@@ -135,6 +141,7 @@ def test_near_a_straight_knee():
 
 
 def test_textbook_straight_knee_jacobian_is_singular():
+    """The textbook biped at zero has straight legs: singular Jacobians, classified as straight knee."""
     robot = load_robot(get_robot_spec("textbook_biped").urdf)  # all zero: legs straight
     for side, foot in (("left", "l_foot"), ("right", "r_foot")):
         m = measures(robot.jacobian(foot))
@@ -143,6 +150,7 @@ def test_textbook_straight_knee_jacobian_is_singular():
 
 
 def test_classifier_reads_current_state_and_leaves_it():
+    """Given no angles the classifier reads the robot's current state, and it leaves that state unchanged."""
     robot = load_robot(get_robot_spec("op3").urdf)
     robot.forward_kinematics(dict(get_robot_spec("op3").nominal_posture))
     before = robot.joint_angles()
@@ -153,6 +161,7 @@ def test_classifier_reads_current_state_and_leaves_it():
 
 
 def test_classifier_bad_input():
+    """The classifier refuses non-mapping roles, unknown roles or joints, and wrong-length angles, by name."""
     robot = load_robot(get_robot_spec("op3").urdf)
     left = dict(roles("op3", "left"))
     with pytest.raises(ValueError, match="roles must be a mapping role -> joint name"):

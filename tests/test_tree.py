@@ -43,6 +43,7 @@ def robot(tmp_path):
 
 
 def test_connecting_rule(robot):
+    """Links get parent, first-child and sibling indices in document order, and each names its joint."""
     index = {name: i for i, name in enumerate(robot.link_names)}
     base, l1, l2, l3, l4 = (robot.link(n) for n in ("base", "link1", "link2", "link3", "link4"))
     assert robot.root_link == "base" and base.parent == -1 and base.sibling == -1
@@ -54,6 +55,7 @@ def test_connecting_rule(robot):
 
 
 def test_movable_joints_and_limits(robot):
+    """Only non-fixed joints are movable; continuous ones get infinite limits, and axes are normalised."""
     assert robot.joint_names == ["j1", "j2", "j4"]  # fixed j3 is not movable
     lower, upper = robot.joint_limits
     np.testing.assert_array_equal(lower, [-1, 0, -np.inf])
@@ -62,6 +64,7 @@ def test_movable_joints_and_limits(robot):
 
 
 def test_forward_kinematics_by_hand(robot):
+    """FK equals hand-computed poses through revolute, prismatic, fixed and continuous joints."""
     q1, q2, q4 = 0.4, 0.3, -0.9
     robot.forward_kinematics([q1, q2, q4])
     Rz = rodrigues(np.array([0.0, 0, 1]), q1)
@@ -75,6 +78,7 @@ def test_forward_kinematics_by_hand(robot):
 
 
 def test_mass_and_centre_of_mass(robot):
+    """Total mass and centre of mass equal the hand-computed mass-weighted sum over the links."""
     assert robot.total_mass() == pytest.approx(5.0)
     robot.forward_kinematics([0.0, 0.0, 0.0])
     expected = (
@@ -88,6 +92,7 @@ def test_mass_and_centre_of_mass(robot):
 
 
 def test_route_and_jacobian(robot):
+    """A link's route lists its movable joints, and its Jacobian columns are the hand-computed joint twists."""
     assert robot.route_joints("link2") == ["j1", "j2"]
     assert robot.route_joints("link4") == ["j4"]
     assert robot.route_joints("link3") == [] and robot.route_joints("base") == []
@@ -102,6 +107,7 @@ def test_route_and_jacobian(robot):
 
 
 def test_state_is_refreshed_after_setting_angles(robot):
+    """Setting some joint angles refreshes the link poses without an explicit FK call."""
     robot.forward_kinematics([0.0, 0.0, 0.0])
     before = robot.transform("link2")
     robot.set_joint_angles({"j2": 0.25})  # partial update, no explicit FK call
@@ -111,6 +117,7 @@ def test_state_is_refreshed_after_setting_angles(robot):
 
 
 def test_render_tree_shows_the_slide_picture(robot):
+    """render_tree draws the tree from the root, one line per link, with joint names and types."""
     text = robot.render_tree()
     lines = text.splitlines()
     assert lines[0].startswith("[0] base") and "root" in lines[0]
@@ -133,17 +140,20 @@ def test_render_tree_shows_the_slide_picture(robot):
     ],
 )
 def test_bad_joint_angles_name_the_problem(robot, bad, message):
+    """Unknown, fixed, non-finite, non-numeric or miscounted joint angles raise ValueError naming it."""
     with pytest.raises(ValueError, match=message):
         robot.set_joint_angles(bad)
 
 
 @pytest.mark.parametrize("call", ["transform", "jacobian", "route_joints"])
 def test_unknown_link_is_named(robot, call):
+    """transform, jacobian and route_joints name an unknown link in their ValueError."""
     with pytest.raises(ValueError, match="unknown link 'ghost'"):
         getattr(robot, call)("ghost")
 
 
 def test_massless_robot_has_no_centre_of_mass(tmp_path):
+    """A robot without mass has total mass zero and refuses a centre of mass."""
     path = tmp_path / "light.urdf"
     path.write_text('<robot name="light"><link name="a"/></robot>')
     robot = load_robot(path)
@@ -153,6 +163,7 @@ def test_massless_robot_has_no_centre_of_mass(tmp_path):
 
 
 def test_xacro_macro_gives_the_same_robot_as_its_expansion(tmp_path):
+    """A xacro file with a macro loads directly, with the expanded robot's joints, mass, limits and poses."""
     xacro_text = """<robot xmlns:xacro="http://ros.org/wiki/xacro" name="twin">
       <xacro:macro name="leg" params="side y">
         <link name="${side}_thigh"><inertial><mass value="0.5"/></inertial></link>

@@ -97,6 +97,7 @@ CASES = {
 
 @pytest.mark.parametrize("case", sorted(CASES))
 def test_bad_description_names_file_and_element(tmp_path, case):
+    """Each malformed description raises URDFError naming the file and the faulty element."""
     body, wrap, expected = CASES[case]
     path = _write(tmp_path, body, wrap=wrap)
     with pytest.raises(URDFError) as info:
@@ -107,15 +108,18 @@ def test_bad_description_names_file_and_element(tmp_path, case):
 
 
 def test_urdf_error_is_a_value_error():
+    """URDFError is a ValueError."""
     assert issubclass(URDFError, ValueError)
 
 
 def test_missing_file(tmp_path):
+    """A missing file raises URDFError saying there is no such robot description file."""
     with pytest.raises(URDFError, match="no such robot description file"):
         load_robot(tmp_path / "absent.urdf")
 
 
 def test_bad_xacro_is_reported_with_its_file(tmp_path):
+    """A xacro that fails to expand (missing include) is a URDFError naming its file."""
     path = tmp_path / "bad.xacro"
     path.write_text(
         '<robot xmlns:xacro="http://ros.org/wiki/xacro" name="t">'
@@ -126,6 +130,7 @@ def test_bad_xacro_is_reported_with_its_file(tmp_path):
 
 
 def test_undefined_xacro_property(tmp_path):
+    """An undefined xacro property is a URDFError naming the file and the property."""
     path = tmp_path / "undefined.xacro"
     path.write_text(
         '<robot xmlns:xacro="http://ros.org/wiki/xacro" name="t"><link name="${nope}"/></robot>'

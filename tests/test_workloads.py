@@ -32,6 +32,7 @@ def within_limits(robot, Q, tol=0.0):
 
 @pytest.mark.parametrize("family", FAMILIES)
 def test_same_seed_same_workload_other_seed_other(family):
+    """The same seed gives the same workload and another seed a different one, for every family."""
     a, b = (generate(WorkloadSpec(family, "op3", 6, 11)) for _ in range(2))
     c = generate(WorkloadSpec(family, "op3", 6, 12))
     for x, y in ((a.q, b.q), (a.targets, b.targets)):
@@ -43,12 +44,14 @@ def test_same_seed_same_workload_other_seed_other(family):
 
 @pytest.mark.parametrize("family", sorted(SINGULAR_FAMILIES))
 def test_a_single_target_has_one_left_foot_row(family):
+    """A one-target singular workload has one left-foot configuration with its measure within bound."""
     w = generate(WorkloadSpec(family, "op3", 1, 0))
     assert w.q.shape == (1, reference_robot("op3").dof) and w.frames == ("l_leg_end",)
     assert 0.0 <= w.measure[0] <= np.radians(w.spec.max_angle_deg)
 
 
 def test_rng_is_stable_across_runs():
+    """rng_for gives the same stream for the same keys and different streams for different keys."""
     # A fixed number pins the generator: a change of seeding would silently change every workload.
     assert rng_for(1, "workload", "op3", "reachable").integers(1 << 30) == rng_for(1, "workload", "op3",
                                                                                   "reachable").integers(1 << 30)
@@ -58,6 +61,7 @@ def test_rng_is_stable_across_runs():
 @pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("family", [f for f in FAMILIES if f != "unreachable"])
 def test_configurations_within_limits(workloads, robot, family):
+    """Every family's configurations have the robot's joint order and lie within the joint limits."""
     w = workloads[(robot, family)]
     assert w.q.shape == (N, reference_robot(robot).dof)
     assert within_limits(reference_robot(robot), w.q)
@@ -67,6 +71,7 @@ def test_configurations_within_limits(workloads, robot, family):
 @pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("family", [f for f in TARGET_FAMILIES if f != "unreachable"])
 def test_targets_are_fk_of_the_configurations(workloads, robot, family):
+    """Targets are the FK of their configurations at each target's foot frame, both feet used."""
     w, ref = workloads[(robot, family)], reference_robot(robot)
     feet = get_robot_spec(robot).feet
     assert w.frames == tuple(feet[target_side(i)] for i in range(N))
@@ -89,6 +94,7 @@ def reference_distance(robot, q, side, family) -> float:
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_near_straight_knee(workloads, robot):
+    """Near-straight-knee configurations lie within bound, measured by the reference's geometric distance."""
     w, ref = workloads[(robot, "near_singular_knee")], reference_robot(robot)
     bound = np.radians(w.spec.max_angle_deg)
     assert w.measure_name == "family_distance"
@@ -103,6 +109,7 @@ def test_near_straight_knee(workloads, robot):
 
 
 def test_knee_distance_is_geometric():
+    """The knee family distance is the knee's bend from straight, zero at the zero posture."""
     ref = reference_robot("op3")
     q = nominal_configuration(ref, "op3")  # knees bent by 2·0.3 rad
     assert family_distance(ref, "op3", q, "left", "near_singular_knee") == pytest.approx(0.6, abs=1e-9)
@@ -156,6 +163,7 @@ def test_collinear_solutions_are_exactly_singular(robot, family, side):
 
 
 def test_collinear_axes_respects_the_limits_and_reports_failures():
+    """collinear_axes keeps every iterate in limits, reports which starts converged, moves only its joints."""
     ref = reference_robot("op3")
     joints = get_robot_spec("op3").leg_joints["left"]
     starts = random_configurations(ref, 200, np.random.default_rng(2))
@@ -172,7 +180,7 @@ def test_collinear_axes_respects_the_limits_and_reports_failures():
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_random_configurations_are_not_near_singular(robot):
-    # Sanity of the families: in random configurations these postures are rarely that close.
+    """Random configurations rarely come near an aligned-axis posture: the families are a real selection."""
     ref = reference_robot(robot)
     Q = random_configurations(ref, 200, np.random.default_rng(0))
     for family in ALIGNED_AXES:
@@ -182,6 +190,7 @@ def test_random_configurations_are_not_near_singular(robot):
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_unreachable_targets_are_beyond_the_leg(workloads, robot):
+    """Unreachable targets have no configuration, lie beyond the leg's reach bound, and rotate properly."""
     w, ref = workloads[(robot, "unreachable")], reference_robot(robot)
     assert np.isnan(w.q).all()
     for i, target in enumerate(w.targets):
@@ -208,6 +217,7 @@ def test_reach_bound_bounds_every_reachable_foot(robot):
 
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_start_policies(robot):
+    """Nominal starts are the nominal posture, random ones seeded and in limits; unknown policies are refused."""
     ref = reference_robot(robot)
     nominal = start_configurations(robot, "nominal", 5, 0)
     assert (nominal == nominal_configuration(ref, robot)).all()
@@ -221,6 +231,7 @@ def test_start_policies(robot):
 
 
 def test_bad_specs_are_rejected():
+    """Unknown families, non-positive sizes and unknown robots are rejected with ValueError."""
     with pytest.raises(ValueError, match="unknown workload family"):
         WorkloadSpec("easy", "op3", 3, 0)
     with pytest.raises(ValueError, match="positive integer"):
