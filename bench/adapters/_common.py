@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .base import AdapterUnavailable, IKSettings, NotSupported
+from .base import AdapterUnavailable, IKOutcome, IKSettings, NotSupported
 
 
 def require(module: str, dist: str | None = None):
@@ -305,15 +305,22 @@ def geometry_free_urdf(urdf_text: str) -> str:
 
 
 def iterate_to_target(target, settings: IKSettings, pose, step, joints, joint_names, joint_limits,
-                      step_errors=()) -> tuple[int, bool, str]:
+                      step_errors=(), settings_used: str = "") -> IKOutcome:
     """Repeat a library's one-step IK until the frame meets the target.
 
     pose() -> the frame's 4×4 pose now (root frame); step() -> one library step
     (may raise one of step_errors: the loop ends with that message); joints() -> the
     configuration now (reference order). Stops when reached (the settings' tolerances,
     position-only when orientation is False), at max_iter or at the time limit
-    (IKClock), saying why (IKTrace). Returns (steps, converged, message).
+    (IKClock), saying why (IKTrace). Returns the IKOutcome: the configuration then, the
+    loop's verdict as the library's flag, the steps, why it stopped, settings_used.
     """
+    steps, success, message = _iterate(target, settings, pose, step, joints, joint_names, joint_limits, step_errors)
+    return IKOutcome(q=np.asarray(joints(), dtype=float), library_success=success, iterations=steps,
+                     message=message, settings_used=settings_used)
+
+
+def _iterate(target, settings, pose, step, joints, joint_names, joint_limits, step_errors) -> tuple[int, bool, str]:
     clock = IKClock(settings)
     trace = IKTrace(joint_names, *joint_limits)
     steps = 0

@@ -159,19 +159,13 @@ class MinkAdapter(Adapter):
             v = mink.solve_ik(conf, [task], DT, QP_SOLVER, damping=DAMPING[method], limits=self.limits)
             conf.integrate_inplace(v, DT)
 
-        steps, success, message = iterate_to_target(
+        return iterate_to_target(
             target, settings, lambda: np.linalg.solve(T_base, body_pose(conf.data, body)), step,
-            lambda: self.q_map.gather(conf.q), self.joint_names, self.joint_limits, mink.MinkError)
-        return IKOutcome(
-            q=self.q_map.gather(np.array(conf.q)),
-            library_success=success,
-            iterations=steps,
-            message=message,
+            lambda: self.q_map.gather(np.array(conf.q)), self.joint_names, self.joint_limits, mink.MinkError,
             settings_used=(
                 f"{tolerance_text(settings)}, max_iter {settings.max_iter}, "
                 f"time limit {settings.time_limit:g} s, FrameTask(body, position_cost {POSITION_COST:g}, "
                 f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.95, default), "
                 f"solver {QP_SOLVER}, dt {DT:g}, damping {DAMPING[method]:g} ({DAMPING_LABEL[method]}), "
                 "no velocity limit, MuJoCo compiler fusestatic=false"
-            ),
-        )
+            ))

@@ -103,18 +103,11 @@ class PinkAdapter(Adapter):
         def step():
             conf.integrate_inplace(self.pink.solve_ik(conf, [task], DT, solver=QP_SOLVER, limits=self.limits), DT)
 
-        steps, success, message = iterate_to_target(
+        return iterate_to_target(
             target, settings, lambda: conf.get_transform_frame_to_world(frame).homogeneous, step,
-            lambda: self.q_map.gather(conf.q), self.joint_names, self.joint_limits, self.pink.PinkError)
-        return IKOutcome(
-            q=self.q_map.gather(np.array(conf.q)),
-            library_success=success,
-            iterations=steps,
-            message=message,
+            lambda: self.q_map.gather(np.array(conf.q)), self.joint_names, self.joint_limits, self.pink.PinkError,
             settings_used=(
                 f"{tolerance_text(settings)}, max_iter {settings.max_iter}, "
                 f"time limit {settings.time_limit:g} s, FrameTask(position_cost {POSITION_COST:g}, "
                 f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.5, default), "
-                f"solver {QP_SOLVER}, dt {DT:g}, damping 1e-12 (default), no velocity limit"
-            ),
-        )
+                f"solver {QP_SOLVER}, dt {DT:g}, damping 1e-12 (default), no velocity limit"))

@@ -136,18 +136,11 @@ class PlacoAdapter(Adapter):
             solver.solve(True)
             self.robot.update_kinematics()
 
-        steps, success, message = iterate_to_target(
-            target, settings, lambda: np.array(self.robot.get_T_world_frame(frame)), step, self._joints,
-            self.joint_names, self.joint_limits, RuntimeError)
         task_text = "soft frame task (1, 1)" if settings.orientation else "soft position task (1)"
-        return IKOutcome(
-            q=self._joints(),
-            library_success=success,
-            iterations=steps,
-            message=message,
+        return iterate_to_target(
+            target, settings, lambda: np.array(self.robot.get_T_world_frame(frame)), step, self._joints,
+            self.joint_names, self.joint_limits, RuntimeError,
             settings_used=(
                 f"{tolerance_text(settings)}, "
                 f"max_iter {settings.max_iter}, time limit {settings.time_limit:g} s, "
-                f"{task_text}, joint limits on, velocity limits off (PlaCo defaults), floating base masked"
-            ),
-        )
+                f"{task_text}, joint limits on, velocity limits off (PlaCo defaults), floating base masked"))
