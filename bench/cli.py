@@ -308,14 +308,14 @@ def run_steps(ctx: RunContext, steps) -> int:
             print(f"== {step.name}: FAILED after {time.perf_counter() - start:.1f} s: {exc}", file=ctx.progress_stream)
             continue
         written_so_far += [Path(p) for p in written]
-        names = ", ".join(_shown(p, ctx.out) for p in written)
+        names = ", ".join(_shown(p) for p in written)
         print(f"== {step.name}: done in {time.perf_counter() - start:.1f} s  {names}", file=ctx.progress_stream)
     print(f"== total {time.perf_counter() - total:.1f} s" + (f"; failed: {', '.join(failed)}" if failed else ""),
           file=ctx.progress_stream)
     return 1 if failed else 0
 
 
-def _shown(path, out: Path) -> str:
+def _shown(path) -> str:
     """A written file as the user finds it: relative to the current folder when under it."""
     path = Path(path).resolve()
     return str(path.relative_to(Path.cwd())) if path.is_relative_to(Path.cwd()) else str(path)
@@ -325,11 +325,11 @@ def _interrupted(ctx: RunContext, step: Step, written: list[Path]) -> None:
     """What an interrupted run leaves behind and how to go on."""
     lines = [f"\n== {step.name}: interrupted."]
     if written:
-        lines.append(f"   complete files of the steps before it: {', '.join(_shown(p, ctx.out) for p in written)}")
+        lines.append(f"   complete files of the steps before it: {', '.join(_shown(p) for p in written)}")
     checkpoints = ctx.out / ".tmp-checkpoint"
     groups = len(list(checkpoints.glob("*.csv"))) if checkpoints.is_dir() else 0
     if groups:
-        lines.append(f"   the IK step saved {groups} finished groups in {_shown(checkpoints, ctx.out)}: rerun the same "
+        lines.append(f"   the IK step saved {groups} finished groups in {_shown(checkpoints)}: rerun the same "
                      "command with --resume to go on from there (the ik step alone: python -m bench ik --resume ...)")
     lines.append("   files of this step and of the steps after it were not written; the report shows the old ones "
                  "or 'not run yet' (rebuild it with python -m bench report)")

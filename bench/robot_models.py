@@ -45,7 +45,8 @@ def _closed_form(spec: RobotSpec, side: str) -> LegGeometry | str:
     if side not in spec.feet or side not in spec.leg_joints:
         return f"not applicable: the robot has no {side} leg"
     try:
-        return LegGeometry.from_robot(load_robot(spec.urdf), spec.feet[side], spec.leg_joints[side])
+        # LegGeometry's FK check is batched, which leaves the shared robot's state alone
+        return LegGeometry.from_robot(_reference_robot(spec), spec.feet[side], spec.leg_joints[side])
     except ValueError as exc:
         return f"not applicable: {side} leg: {exc}"
 

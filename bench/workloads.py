@@ -40,7 +40,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from reference_impl import Robot, load_robot, singularity
+from reference_impl import Robot, singularity
 from robots import SIDES, get_robot_spec
 
 from .robot_models import reference_robot

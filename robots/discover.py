@@ -138,7 +138,8 @@ def _find_feet(robot: Robot, source: Path, notes: list[str]) -> dict[str, str]:
     # toes (or any body below a foot) belong to the foot they hang from
     feet = [b for b in bodies if not any(other < b for other in bodies)]
     members = {b: sorted(i for other in bodies if b <= other for i in bodies[other]) for b in feet}
-    candidates = [_lowest(robot, members[b], z) for b in feet]
+    lowest = {b: _lowest(robot, members[b], z) for b in feet}  # each foot body's frame
+    candidates = list(lowest.values())
     names = ", ".join(f"'{robot.links[i].name}' (z {z[i]:.3f} m)" for i in candidates)
     if len(candidates) < 2:
         moving = sorted((i for i, l in enumerate(robot.links) if _route_joint_names(robot, l.name)), key=lambda i: z[i])
@@ -151,8 +152,8 @@ def _find_feet(robot: Robot, source: Path, notes: list[str]) -> dict[str, str]:
         raise DiscoveryError(f"{source}: found {len(candidates)} candidate feet: {names}. "
                              "Choose the two soles with --feet LEFT RIGHT")
     left, right = _left_right(robot, candidates, names, source, notes)
-    for i in candidates:
-        ties = [j for j in members[_body(robot, i, feet)] if abs(z[j] - z[i]) < TIE and j != i]
+    for body, i in lowest.items():
+        ties = [j for j in members[body] if abs(z[j] - z[i]) < TIE and j != i]
         if ties:
             notes.append(f"foot '{robot.links[i].name}' chosen among equally low "
                          f"{', '.join(robot.links[j].name for j in ties)} (by name, then tree order)")
@@ -175,11 +176,6 @@ def _left_right(robot: Robot, pair: list[int], names: str, source: Path, notes: 
         raise DiscoveryError(f"{source}: the feet {names} lie at the same y and their names do not say left "
                              "or right: give --feet LEFT RIGHT")
     return by_y
-
-
-def _body(robot: Robot, i: int, feet) -> frozenset:
-    joints = frozenset(_route_joint_names(robot, robot.links[i].name))
-    return next(b for b in feet if b <= joints)
 
 
 def _lowest(robot: Robot, indices: list[int], z: np.ndarray) -> int:

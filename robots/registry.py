@@ -42,10 +42,15 @@ def default_robots() -> tuple[str, ...]:
 
 
 @lru_cache(maxsize=None)
+def _example_robot_data_table() -> dict[str, str]:
+    """robots/example_robot_data.toml: name -> path in the package's robots/ folder."""
+    with EXAMPLE_ROBOT_DATA.open("rb") as f:
+        return dict(tomllib.load(f)["robots"])
+
+
 def example_robot_data_names() -> tuple[str, ...]:
     """Names accepted for robots of the example-robot-data package (listed in its table)."""
-    with EXAMPLE_ROBOT_DATA.open("rb") as f:
-        return tuple(sorted(tomllib.load(f)["robots"]))
+    return tuple(sorted(_example_robot_data_table()))
 
 
 def example_robot_data_dir() -> Path | None:
@@ -67,8 +72,7 @@ def example_robot_data_dir() -> Path | None:
 
 def _example_robot_data_file(name: str) -> Path | None:
     """The URDF of example-robot-data robot `name`, or None when it is not one."""
-    with EXAMPLE_ROBOT_DATA.open("rb") as f:
-        table = tomllib.load(f)["robots"]
+    table = _example_robot_data_table()
     root = example_robot_data_dir()
     if root is None:
         if name in table:

@@ -19,7 +19,7 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, make_adapter
+from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, make_adapter
 from bench.adapters._common import pose_error
 from bench.ik_protocol import TOLERANCE_PROFILES, judge
 from reference_impl import load_robot

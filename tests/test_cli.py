@@ -8,7 +8,7 @@ from dataclasses import replace
 
 import pytest
 
-from bench.cli import PROFILES, RunContext, Step, main, run_steps, step_conformance, step_ik
+from bench.cli import PROFILES, RunContext, Step, run_steps, step_conformance, step_ik
 from bench.results import read_metadata, read_table, validate_summary
 from urdf_builder import THREE, biped, write
 

@@ -9,10 +9,10 @@ import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, RaisingAdapter
 
 from bench import report
-from bench.cli import PROFILES, RunContext, Step, main, run_steps, step_ik
+from bench.cli import PROFILES, RunContext, Step, main, run_steps
 from bench.conformance import run_conformance
 from bench.ik_protocol import IKProtocolSettings, run_ik_protocol, summarize_runs
-from bench.results import read_table, run_metadata, validate_summary, write_summary, write_table
+from bench.results import read_table, run_metadata, write_summary, write_table
 from bench.timing_results import timing_frame
 from robots import get_robot_spec
 
