@@ -435,7 +435,8 @@ def _resolve_robots(args, stream) -> tuple[str, ...]:
         try:
             spec = resolve_robot(robot, **extra)
         except (ValueError, OSError) as exc:  # DiscoveryError, URDFError, unknown name: say it, no traceback
-            raise UsageError(f"--robot {robot}: {exc}") from None
+            named = robot in str(exc) or str(Path(robot).resolve()) in str(exc)  # the message names it already
+            raise UsageError(f"--robot: {exc}" if named else f"--robot {robot}: {exc}") from None
         print(spec.summary(), file=stream)
         names.append(spec.name)
     return tuple(names)
