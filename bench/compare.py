@@ -340,7 +340,7 @@ def _arrow(old, new) -> str:
 
 def committed_results(into: Path, rev: str = "HEAD") -> Path:
     """results/ as git revision rev holds it, extracted under into (the default OLD)."""
-    from .cli import PROJECT_ROOT
+    from .runs.context import PROJECT_ROOT
 
     done = subprocess.run(["git", "-C", str(PROJECT_ROOT), "archive", "--format=tar", rev, "results"],
                           capture_output=True)

@@ -797,7 +797,8 @@ def evaluate_fast_targets(out_dir, robots, libraries, sizes: FastSizes = FastSiz
     out_dir/fast_targets.csv (+ .meta.json) and out_dir/fast_targets.md; return the table.
     compile_times: measure numba's first-call compile times in a fresh process (seconds to minutes).
     frames: links judged with the soles in the selected-frames targets (each robot: those it has)."""
-    from .cli import DEFAULT_SEED, ProgressLine
+    from .measure.progress import ProgressLine
+    from .runs.context import DEFAULT_SEED
     from .results import run_metadata, write_summary
 
     seed = DEFAULT_SEED if seed is None else seed

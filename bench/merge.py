@@ -298,7 +298,7 @@ def merge(folders, out: Path) -> list[Path]:
         if name == SUMMARY:
             continue  # after the runs
         if name in RUNS:
-            from .cli import RUNS_FLOAT_FORMAT
+            from .runs.context import RUNS_FLOAT_FORMAT
 
             runs = merge_runs(copies, robots, libraries)
             written.append(write_table(runs, out / name, meta, RUNS_FLOAT_FORMAT))
@@ -342,10 +342,12 @@ def copy_other_files(folders: list[Path], out: Path) -> list[Path]:
 
 def rebuild_report(out: Path, robots, libraries, parts: list[Part]) -> list[Path]:
     """The CLI's report step on the merged folder."""
-    from .cli import DEFAULT_SEED, PROFILES, STEPS, RunContext, _resolve
+    from .profiles import PROFILES
+    from .runs.context import DEFAULT_SEED, RunContext
+    from .runs.runner import STEPS, resolve_step
 
     run = next((p.meta for p in parts if p.meta.get("seed") is not None), {})
-    function = _resolve(next(s for s in STEPS if s.name == "report"))
+    function = resolve_step(next(s for s in STEPS if s.name == "report"))
     ctx = RunContext(out=out.resolve(), profile=PROFILES.get(run.get("profile"), PROFILES["quick"]),
                      robots=tuple(robots), libraries=tuple(libraries), seed=run.get("seed", DEFAULT_SEED))
     return list(function(ctx) or [])

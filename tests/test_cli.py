@@ -8,7 +8,11 @@ from dataclasses import replace
 
 import pytest
 
-from bench.cli import PROFILES, RunContext, Step, run_steps, step_conformance, step_ik
+from bench.profiles import PROFILES
+from bench.runs.context import RunContext
+from bench.runs.runner import Step, run_steps
+from bench.steps.conformance import run_step as step_conformance
+from bench.steps.ik import run_step as step_ik
 from bench.results import read_metadata, read_table, validate_summary
 from urdf_builder import THREE, biped, write
 

@@ -87,7 +87,7 @@ def test_sizes_come_from_the_profile():
     """FastSizes.from_profile takes N, repeats and the peers' sample from the run's Profile."""
     from dataclasses import replace
 
-    from bench.cli import PROFILES
+    from bench.profiles import PROFILES
 
     profile = replace(PROFILES["quick"], fast_configs=30, fast_repeats=2, fast_peer_targets=5)
     sizes = ft.FastSizes.from_profile(profile)
@@ -98,7 +98,8 @@ def test_run_step_takes_robots_libraries_and_sizes_from_the_run(tmp_path):
     """run_step: the context's robots and libraries, the profile's sizes, both files written."""
     from dataclasses import replace
 
-    from bench.cli import PROFILES, RunContext
+    from bench.profiles import PROFILES
+    from bench.runs.context import RunContext
 
     profile = replace(PROFILES["quick"], fast_configs=12, fast_repeats=1, fast_peer_targets=3, fast_compile_times=False)
     ctx = RunContext(out=tmp_path, profile=profile, robots=("op3",), libraries=("reference_fast_numpy", "pinocchio"),

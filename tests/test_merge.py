@@ -14,7 +14,10 @@ from fake_adapters import FakeAdapter, LiarAdapter, NaNAdapter
 from results_folders import conformance_rows, metadata, timing_rows, write_folder
 
 from bench.adapters.base import AdapterUnavailable
-from bench.cli import PROFILES, RUNS_FLOAT_FORMAT, RunContext, step_conformance, step_ik
+from bench.profiles import PROFILES
+from bench.runs.context import RUNS_FLOAT_FORMAT, RunContext
+from bench.steps.conformance import run_step as step_conformance
+from bench.steps.ik import run_step as step_ik
 from bench.compare import UNCHANGED, compare
 from bench.ik_protocol import RUN_TEXT_COLUMNS, IKProtocolSettings, run_ik_protocol, summarize_runs
 from bench.merge import MergeError, load_part, main_merge, merge

@@ -9,7 +9,10 @@ import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, RaisingAdapter
 
 from bench import report
-from bench.cli import PROFILES, RunContext, Step, main, run_steps
+from bench.cli import main
+from bench.profiles import PROFILES
+from bench.runs.context import RunContext
+from bench.runs.runner import Step, run_steps
 from bench.conformance import run_conformance
 from bench.ik_protocol import IKProtocolSettings, run_ik_protocol, summarize_runs
 from bench.results import read_table, run_metadata, write_summary, write_table

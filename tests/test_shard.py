@@ -12,7 +12,10 @@ import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, NaNAdapter, NoIKAdapter, RaisingAdapter
 
 from bench.adapters.base import AdapterUnavailable
-from bench.cli import PROFILES, RunContext, main, step_timing
+from bench.cli import main
+from bench.profiles import PROFILES
+from bench.runs.context import RunContext
+from bench.steps.timing import run_step as step_timing
 from bench.conformance import run_conformance
 from bench.ik_protocol import IKProtocolSettings, run_ik_protocol
 from bench.results import read_metadata, read_table, validate_summary
@@ -175,7 +178,7 @@ def test_timing_step_of_a_shard_without_cells_writes_an_empty_table(tmp_path):
 
 def test_run_steps_runs_a_whole_step_in_its_shard_only(tmp_path):
     """run_steps skips a step that is one cell (lecture) in every shard but the one that owns it."""
-    from bench.cli import Step, run_steps
+    from bench.runs.runner import Step, run_steps
 
     step = Step("lecture", "bench.report:run_step", "a one-cell step (its function here writes REPORT.md)")
     with open(os.devnull, "w") as quiet:

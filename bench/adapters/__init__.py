@@ -59,6 +59,25 @@ def make_adapter(name: str, spec, **options) -> Adapter:
     return cls(spec, **options)
 
 
+def open_adapter(name: str, spec, **options) -> tuple[Adapter | None, str]:
+    """(adapter, "") or (None, why not): the one way every step opens a library for a robot.
+
+    "Why not" is the adapter's AdapterUnavailable text ("not installed: pin", "not run: no
+    GPU") or, when the library itself refuses the robot (a model it cannot compile, an
+    exception in its loader), "cannot load robot: <the library's error>", so that the step
+    gives that library a row and goes on. An unknown name is the caller's mistake: ValueError.
+    """
+    if name not in ADAPTERS:
+        make_adapter(name, spec)  # raises the ValueError that names the known adapters
+    try:
+        return make_adapter(name, spec, **options), ""
+    except AdapterUnavailable as exc:
+        return None, str(exc)
+    except Exception as exc:  # noqa: BLE001 - a library that cannot load this robot is a row, not a crash
+        message = " ".join(f"{type(exc).__name__}: {exc}".split())
+        return None, f"cannot load robot: {message[:300]}"
+
+
 KNOWN_ISSUES_FILE = Path(__file__).with_name("known_issues.toml")
 
 
@@ -87,5 +106,5 @@ def available_adapters() -> list[str]:
 
 __all__ = [
     "ADAPTERS", "Adapter", "AdapterUnavailable", "Capabilities", "IKOutcome", "IKSettings",
-    "NotSupported", "available_adapters", "known_issues", "make_adapter", "unavailable_adapters",
+    "NotSupported", "available_adapters", "known_issues", "make_adapter", "open_adapter", "unavailable_adapters",
 ]

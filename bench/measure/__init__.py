@@ -1,0 +1,1 @@
+"""Measuring: progress lines, the one-thread guard, paired timing."""

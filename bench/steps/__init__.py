@@ -1,0 +1,1 @@
+"""The steps of `python -m bench run`, one module each; each has run_step(ctx) -> list[Path]."""

@@ -1,0 +1,79 @@
+"""The IK step: the IK protocol on every workload (ik_runs.csv, ik_summary.csv)."""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+from ..measure.progress import ProgressLine
+from ..profiles import PROFILES
+from ..runs.context import RUNS_FLOAT_FORMAT, RunContext
+
+def run_step(ctx: RunContext) -> list[Path]:
+    """The IK protocol on every workload → ik_runs.csv (per solve) and ik_summary.csv."""
+    import pandas as pd
+
+    from ..adapters import make_adapter
+    from ..ik_protocol import RUN_COLUMNS, IKProtocolSettings, group_id, run_ik_protocol, summarize_runs
+    from ..results import adapter_library_version, summary_row, write_summary, write_table
+    from ..threads import THREADS, single_thread
+    from ..workloads import START_POLICIES, TARGET_FAMILIES, FamilyNotApplicable, WorkloadSpec, generate
+
+    profile = ctx.profile
+    settings = IKProtocolSettings(profiles=profile.ik_tolerance_profiles, time_limit=profile.ik_time_limit)
+    runs_csv, summary_csv = ctx.out / profile.ik_runs_file, ctx.out / "ik_summary.csv"
+    checkpoints = ctx.out / ".tmp-checkpoint"  # one CSV per finished group, each written atomically
+    previous = _previous_runs(runs_csv, checkpoints, ctx) if ctx.resume else None
+
+    def save_group(rows):
+        write_table(pd.DataFrame(rows), checkpoints / f"{group_id(rows[0])}.csv", {"step": "ik checkpoint"},
+                    RUNS_FLOAT_FORMAT)
+
+    finished, status_rows = [], []
+    with single_thread():  # torch too: every library on one core (bench/threads.py)
+        for robot in ctx.robots:
+            workloads = []
+            for family in TARGET_FAMILIES:
+                try:
+                    workloads.append(generate(WorkloadSpec(family, robot, profile.ik_size(family), ctx.seed)))
+                except FamilyNotApplicable as exc:
+                    print(f"[ik {robot}] {family}: {exc}", file=ctx.progress_stream)
+                    status_rows += [summary_row(library=name, library_version=adapter_library_version(name),
+                                                robot=robot, operation="ik", workload=family, metric="success_rate",
+                                                value=float("nan"), unit="%", status=str(exc).split(": ", 1)[1])
+                                    for name in (ctx.shard.libraries(robot, ctx.libraries) if ctx.shard
+                                                 else ctx.libraries)]
+            libraries = {name: (lambda name=name, robot=robot: make_adapter(name, robot)) for name in ctx.libraries}
+            progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
+            keep = ctx.shard.ik_groups(robot, ctx.libraries, [w.spec.family for w in workloads], START_POLICIES,
+                                       settings.profiles) if ctx.shard else None
+            runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,
+                                           progress=progress, previous=previous, on_group_done=save_group,
+                                           keep=keep)
+            progress.close()
+            finished.append(runs)
+            status_rows += status
+    runs = pd.concat(finished, ignore_index=True) if finished else pd.DataFrame(columns=list(RUN_COLUMNS))
+    meta = ctx.metadata("ik", ik_settings=settings.__dict__ | {"profiles": list(settings.profiles)},
+                        torch_threads=THREADS, workload_sizes=profile.ik_sizes())
+    write_table(runs, runs_csv, meta, RUNS_FLOAT_FORMAT)
+    write_summary(summarize_runs(runs, settings, status_rows), summary_csv, meta)
+    for other in {p.ik_runs_file for p in PROFILES.values()} - {runs_csv.name}:
+        (ctx.out / other).unlink(missing_ok=True)  # the other profile's per-solve table: an older run
+    shutil.rmtree(checkpoints, ignore_errors=True)
+    return [runs_csv, summary_csv]
+
+
+def _previous_runs(runs_csv: Path, checkpoints: Path, ctx: RunContext):
+    """Rows to resume from: the last complete ik_runs file, then the checkpoints (later wins)."""
+    import pandas as pd
+
+    from ..ik_protocol import RUN_TEXT_COLUMNS
+    from ..results import read_table
+
+    sources = ([runs_csv] if runs_csv.is_file() else []) + sorted(checkpoints.glob("*.csv"))
+    if not sources:
+        return None
+    previous = pd.concat([read_table(p, text_columns=RUN_TEXT_COLUMNS) for p in sources], ignore_index=True)
+    print(f"[ik] resuming: {len(previous)} solves from {len(sources)} file(s)", file=ctx.progress_stream)
+    return previous
