@@ -66,6 +66,8 @@ TRACKED_DISTRIBUTIONS = (
     "mink",
     "mujoco",
     "roboticstoolbox-python",
+    "drake",
+    "klampt",
     "example-robot-data",
     "pytest-benchmark",
     "matplotlib",

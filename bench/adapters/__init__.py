@@ -17,6 +17,8 @@ from pathlib import Path
 
 from .base import (Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings,
                    NotSupported)
+from .drake_adapter import DrakeAdapter
+from .klampt_adapter import KlamptAdapter
 from .mink_adapter import MinkAdapter
 from .pink_adapter import PinkAdapter
 from .pinocchio_adapter import PinocchioAdapter
@@ -39,6 +41,8 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "pink": PinkAdapter,
     "mink": MinkAdapter,
     "roboticstoolbox": RoboticsToolboxAdapter,
+    "drake": DrakeAdapter,
+    "klampt": KlamptAdapter,
 }
 
 
