@@ -19,27 +19,36 @@ Library conventions handled here:
     the base link is a body of the plant (welded, not dropped), so its mass counts.
   * IK (InverseKinematics(plant, with_joint_limits=True), the initial guess q0,
     then solver.Solve(prog, q0, options)); three methods:
-      - "snopt_constraints": AddPositionConstraint with the box
-        p_target ± position_tol/√3 (inside the box ⇒ ‖p − p_target‖ ≤ position_tol)
-        and AddOrientationConstraint(θ_bound = rotation_tol), solved by SnoptSolver;
+      - "snopt_constraints": the target as constraints, in the exact form Drake's
+        documentation gives for frames that must align ("If the users want frame A
+        and frame B to align perfectly, they can set θ_bound = 0"):
+        AddPositionConstraint with lower = upper = p_target and
+        AddOrientationConstraint(θ_bound = 0), solved by SnoptSolver. The accuracy
+        is then the solver's own feasibility tolerance, which the protocol's judge
+        measures against the profile;
       - "ipopt_constraints": the same program solved by IpoptSolver (labelled
         variant);
       - "snopt_costs": AddPositionCost(C = I₃) + AddOrientationCost(c = 1), the cost
-        formulation (labelled variant): an unconstrained-in-the-task least-squares
-        problem; its success flag says the optimiser converged, not that the target
-        is met (the protocol's judge decides).
+        formulation (labelled variant), a least-squares problem with the joint
+        limits as its only constraints; its success flag says the optimiser
+        converged, not that the target is met (the judge decides).
+    Why not the bounds at the profile's tolerance (a box p ± tol/√3, θ_bound =
+    rotation_tol): the start lies outside that feasible set, so the solvers stop on
+    its boundary, and their feasibility slack puts the error just above the bound,
+    so the judge fails nearly every solve (the probe is in known_issues.toml).
     Position-only settings (legs of < 6 joints): the position constraint (or cost)
     only. The solvers run with Drake's defaults except the protocol's limits: SNOPT's
     "Time limit" and "Major iterations limit", IPOPT's "max_wall_time" and "max_iter"
-    are set to time_limit and max_iter. Their
-    default feasibility / optimality tolerances (SNOPT 1e-6, IPOPT tol 1e-8) are
-    kept: the orientation constraint is tr(R_targetᵀR) ≥ 2cos(θ_bound) + 1, which a
-    feasibility tolerance of 1e-6 on that trace lets through at angles far above a
-    small θ_bound (known_issues.toml), so the library's flag and the judge can
-    disagree; the rows say so.
-  * Program: built once per target. The targets of InverseKinematics' constraints are
-    construction arguments (OrientationConstraint has no setter for its target
-    rotation), and Drake's IK examples build a new InverseKinematics per problem.
+    are set to time_limit and max_iter (the bundled SNOPT 7.4 accepts "Time limit":
+    Drake raises for a keyword SNOPT does not recognise). Their default feasibility /
+    optimality tolerances (SNOPT 1e-6, IPOPT tol 1e-8) are kept, so the tolerance
+    profile does not reach the solver: its flag and the judge can disagree (the
+    orientation constraint is tr(R_targetᵀR) ≥ 2cos(θ_bound) + 1, so a slack δ on
+    that trace is an angle of about √δ).
+  * Program: built once per target. The targets of InverseKinematics' constraints and
+    costs are construction arguments (OrientationConstraint has no setter for its
+    target rotation; only PositionConstraint's bounds can be updated), so a new
+    InverseKinematics is the documented way to pose a new target.
   * The solution's other-leg joints are left at q0 (only the route's joints, base to
     frame, are read back from the solution).
   * Iterations: Drake's SnoptSolverDetails / IpoptSolverDetails carry no iteration
@@ -48,6 +57,8 @@ Library conventions handled here:
 
 from __future__ import annotations
 
+import contextlib
+import logging
 from collections.abc import Sequence
 
 import numpy as np
@@ -67,6 +78,29 @@ LIMIT_OPTIONS = {
     "SnoptSolver": ("Time limit", "Major iterations limit"),
     "IpoptSolver": ("max_wall_time", "max_iter"),
 }
+
+
+@contextlib.contextmanager
+def _drake_warnings_quiet():
+    """Drake's WARNING lines (logged through Python's "drake" logger) held back during a
+    solve: the outcome's message carries the solver's status instead."""
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(logging.ERROR)
+    try:
+        yield
+    finally:
+        logger.setLevel(level)
+
+
+def _solver_status(result) -> str:
+    """The solver's own status: SNOPT's info code, IPOPT's status text."""
+    details = result.get_solver_details()
+    if hasattr(details, "ConvertStatusToString"):
+        return f"IPOPT status {details.ConvertStatusToString()}"
+    if hasattr(details, "info"):
+        return f"SNOPT info {details.info}"
+    return "no solver status"
 
 
 def _solver_missing(pydrake_solvers, class_name: str) -> str:
@@ -181,7 +215,8 @@ class DrakeAdapter(Adapter):
         options = self.solvers.SolverOptions()
         options.SetOption(solver.solver_id(), time_option, float(settings.time_limit))
         options.SetOption(solver.solver_id(), iter_option, int(settings.max_iter))
-        result = solver.Solve(ik.prog(), guess, options)
+        with _drake_warnings_quiet():  # IPOPT's iteration-limit hint, once per failed solve
+            result = solver.Solve(ik.prog(), guess, options)
         solution = self.q_map.gather(result.GetSolution(ik.q()))
         q = q0.copy()
         index = [self.joint_names.index(j) for j in route]
@@ -191,7 +226,7 @@ class DrakeAdapter(Adapter):
             q=q,
             library_success=bool(result.is_success()),
             iterations=0,
-            message=f"{result.get_solver_id().name()}: {status.name} (no iteration count reported)",
+            message=f"{result.get_solver_id().name()}: {status.name}, {_solver_status(result)} (no iteration count reported)",
             settings_used=self._settings_text(settings, formulation, label, time_option, iter_option),
         )
 
@@ -200,11 +235,10 @@ class DrakeAdapter(Adapter):
         ikm, RotationMatrix = self.ik_module, self.math.RotationMatrix
         ik = ikm.InverseKinematics(self.plant, with_joint_limits=True)
         world, p, R = self.plant.world_frame(), target[:3, 3], RotationMatrix(target[:3, :3])
-        if formulation == "constraints":
-            half = settings.position_tol / np.sqrt(3.0)
-            ik.AddPositionConstraint(F, np.zeros(3), world, p - half, p + half)
+        if formulation == "constraints":  # the exact form (module docstring)
+            ik.AddPositionConstraint(F, np.zeros(3), world, p, p)
             if settings.orientation:
-                ik.AddOrientationConstraint(F, RotationMatrix(), world, R, settings.rotation_tol)
+                ik.AddOrientationConstraint(F, RotationMatrix(), world, R, 0.0)
         else:
             ik.AddPositionCost(F, np.zeros(3), world, p, np.eye(3))
             if settings.orientation:
@@ -215,11 +249,11 @@ class DrakeAdapter(Adapter):
     def _settings_text(settings: IKSettings, formulation: str, label: str, time_option: str,
                        iter_option: str) -> str:
         if formulation == "constraints":
-            task = ("position constraint box ±tol/√3" if not settings.orientation else
-                    "position constraint box ±tol/√3 + orientation constraint θ_bound = rotation_tol")
+            task = ("position constraint lower = upper = target" if not settings.orientation else
+                    "position constraint lower = upper = target + orientation constraint θ_bound = 0")
         else:
             task = ("position cost C = I" if not settings.orientation else
                     "position cost C = I + orientation cost c = 1")
-        return (f"InverseKinematics(with_joint_limits=True), {label}, {task}, {tolerance_text(settings)}, "
-                f"solver defaults except {time_option!r} = {settings.time_limit:g} s and {iter_option!r} = "
+        return (f"InverseKinematics(with_joint_limits=True), {label}, {task}, judged at {tolerance_text(settings)} "
+                f"(not handed to the solver), solver defaults except {time_option!r} = {settings.time_limit:g} s and {iter_option!r} = "
                 f"{settings.max_iter}, program built per target")
