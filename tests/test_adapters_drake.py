@@ -13,7 +13,9 @@ that down).
 
 from __future__ import annotations
 
+import dataclasses
 import sys
+import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
@@ -181,3 +183,21 @@ def test_position_only_settings_use_the_position_constraint_only(op3_case):
         verdict = judge(ref.robot, out.q, foot, target, LOOSE, joint_limit_tol=1e-9, orientation=False)
         assert "position-only" in out.settings_used and out.library_success, (method, out.message)
         assert verdict["position_error"] <= 1e-6, (method, verdict)
+
+
+def test_parser_warnings_are_kept_off_the_output(tmp_path, capfd):
+    """Drake warns about joint friction (TALOS' URDF has it) through its logger: the adapter keeps the
+    lines in parser_warnings and prints nothing."""
+    spec = get_robot_spec("op3")
+    tree = ET.parse(spec.urdf)
+    knee = next(j for j in tree.getroot().iter("joint") if j.get("name") == "l_knee")
+    dynamics = knee.find("dynamics")
+    if dynamics is None:
+        dynamics = ET.SubElement(knee, "dynamics")
+    dynamics.set("friction", "0.1")
+    path = tmp_path / "op3_friction.urdf"
+    tree.write(path)
+    capfd.readouterr()
+    drake = drake_or_skip(dataclasses.replace(spec, urdf=path, xacro=None))
+    out, err = capfd.readouterr()
+    assert "friction" not in out + err and any("friction" in w for w in drake.parser_warnings)

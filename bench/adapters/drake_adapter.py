@@ -4,6 +4,9 @@ Library conventions handled here:
   * Model: MultibodyPlant(time_step=0.0), Parser(plant).AddModels(spec.urdf) of the
     suite's mesh-free URDF, the base link's frame welded to Drake's world frame
     (plant.WeldFrames(world, base)), Finalize(). World = the base link's frame.
+  * The parser's warnings (e.g. TALOS' joint friction, unsupported) are logged through
+    Python's "drake" logger: they are held back from the progress output and kept in
+    parser_warnings; the solvers' hints are dropped (the outcome's status says it).
   * Joints by name: plant.GetJointByName(name).position_start() is each joint's slot
     in q (and velocity_start() its Jacobian column); the weld joints of fixed links
     have no slot. JointMap permutes by those names, never by position.
@@ -80,17 +83,35 @@ LIMIT_OPTIONS = {
 }
 
 
+class _Held(logging.Handler):
+    def __init__(self, sink: list[str]):
+        super().__init__(logging.DEBUG)
+        self.sink = sink
+
+    def emit(self, record):
+        self.sink.append(record.getMessage())
+
+
 @contextlib.contextmanager
-def _drake_warnings_quiet():
-    """Drake's WARNING lines (logged through Python's "drake" logger) held back during a
-    solve: the outcome's message carries the solver's status instead."""
+def _drake_log_held(sink: list[str] | None = None):
+    """Drake's log lines (through Python's "drake" logger) held back from the progress output:
+    collected into sink when given (the parser's warnings), else dropped below ERROR (the
+    solver's hints, which the outcome's status already says)."""
     logger = logging.getLogger("drake")
-    level = logger.level
-    logger.setLevel(logging.ERROR)
+    level, propagate = logger.level, logger.propagate
+    handler = _Held(sink) if sink is not None else None
+    if handler:
+        logger.addHandler(handler)
+        logger.propagate = False
+    else:
+        logger.setLevel(logging.ERROR)
     try:
         yield
     finally:
+        if handler:
+            logger.removeHandler(handler)
         logger.setLevel(level)
+        logger.propagate = propagate
 
 
 def _solver_status(result) -> str:
@@ -133,7 +154,9 @@ class DrakeAdapter(Adapter):
         self.math = require("pydrake.math", "drake")
         self.joint_names = reference_joint_names(spec)
         plant = self.plant = plant_module.MultibodyPlant(0.0)
-        parsing.Parser(plant).AddModels(str(spec.urdf))
+        self.parser_warnings: list[str] = []
+        with _drake_log_held(self.parser_warnings):  # e.g. "non-zero joint friction" (TALOS)
+            parsing.Parser(plant).AddModels(str(spec.urdf))
         if not plant.HasFrameNamed(spec.base_link):
             raise ValueError(f"{self.name}: base link {spec.base_link!r} not in {spec.urdf}")
         plant.WeldFrames(plant.world_frame(), plant.GetFrameByName(spec.base_link))
@@ -215,7 +238,7 @@ class DrakeAdapter(Adapter):
         options = self.solvers.SolverOptions()
         options.SetOption(solver.solver_id(), time_option, float(settings.time_limit))
         options.SetOption(solver.solver_id(), iter_option, int(settings.max_iter))
-        with _drake_warnings_quiet():  # IPOPT's iteration-limit hint, once per failed solve
+        with _drake_log_held():  # IPOPT's iteration-limit hint, once per failed solve
             result = solver.Solve(ik.prog(), guess, options)
         solution = self.q_map.gather(result.GetSolution(ik.q()))
         q = q0.copy()
