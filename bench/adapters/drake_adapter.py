@@ -249,7 +249,8 @@ class DrakeAdapter(Adapter):
             q=q,
             library_success=bool(result.is_success()),
             iterations=0,
-            message=f"{result.get_solver_id().name()}: {status.name}, {_solver_status(result)} (no iteration count reported)",
+            message=(f"{result.get_solver_id().name()}: {status.name}, {_solver_status(result)} "
+                     "(no iteration count reported)"),
             settings_used=self._settings_text(settings, formulation, label, time_option, iter_option),
         )
 
@@ -278,5 +279,5 @@ class DrakeAdapter(Adapter):
             task = ("position cost C = I" if not settings.orientation else
                     "position cost C = I + orientation cost c = 1")
         return (f"InverseKinematics(with_joint_limits=True), {label}, {task}, judged at {tolerance_text(settings)} "
-                f"(not handed to the solver), solver defaults except {time_option!r} = {settings.time_limit:g} s and {iter_option!r} = "
-                f"{settings.max_iter}, program built per target")
+                f"(not handed to the solver), solver defaults except {time_option!r} = {settings.time_limit:g} s "
+                f"and {iter_option!r} = {settings.max_iter}, program built per target")
