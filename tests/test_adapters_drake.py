@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import dataclasses
 import sys
+import time
 import xml.etree.ElementTree as ET
 
 import numpy as np
@@ -201,3 +202,19 @@ def test_parser_warnings_are_kept_off_the_output(tmp_path, capfd):
     drake = drake_or_skip(dataclasses.replace(spec, urdf=path, xacro=None))
     out, err = capfd.readouterr()
     assert "friction" not in out + err and any("friction" in w for w in drake.parser_warnings)
+
+
+def test_time_and_iteration_limits_reach_the_solvers(op3_case):
+    """IPOPT's max_wall_time stops an unreachable target near the time limit (its status says so), and a
+    one-iteration limit stops SNOPT short of a far target."""
+    spec, ref, drake = op3_case
+    q0 = nominal(spec, ref.joint_names)
+    foot = spec.feet["left"]
+    far = ref.fk(q0, [foot])[0]
+    far[:3, 3] += [0.0, 0.3, -0.3]
+    start = time.perf_counter()
+    out = drake.ik(far, foot, q0, IKSettings(1e-5, 1e-5, max_iter=100000, time_limit=0.05), "ipopt_constraints")
+    assert time.perf_counter() - start < 0.5 and not out.library_success and "Wall time" in out.message, out.message
+    target = ref.fk(random_configurations(ref, 1, seed=2, scale=0.4)[0], [foot])[0]
+    out = drake.ik(target, foot, q0, IKSettings(1e-5, 1e-5, max_iter=1), "snopt_constraints")
+    assert not out.library_success and "Major iterations limit' = 1" in out.settings_used, out.message
