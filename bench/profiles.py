@@ -34,6 +34,12 @@ class Profile:
     fast_repeats: int  # fast_targets: rounds of each paired timing
     fast_peer_targets: int  # fast_targets: targets the slow peers' IK solves one by one
     fast_compile_times: bool  # fast_targets: measure numba's compile times in a fresh process
+    wholebody_static: int  # wholebody: random reachable stance targets per robot
+    wholebody_rate_hz: float  # wholebody: control rate of the loops (sway, squat, walk)
+    wholebody_loop_ticks: int  # wholebody: ticks of sway and of squat
+    wholebody_walk_steps: int  # wholebody: footsteps of the walking pattern
+    wholebody_conformance_states: int  # wholebody: random floating-base states compared with the reference
+    wholebody_reference_interior: bool  # wholebody: also the reference LM with InteriorLimits (slower)
     ik_runs_file: str = "ik_runs.csv"
 
     def ik_sizes(self) -> dict[str, int]:

@@ -29,7 +29,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 FLAG = "--shard"
-SPLIT_STEPS = ("conformance", "timing", "ik")  # split their cells themselves (ctx.shard)
+SPLIT_STEPS = ("conformance", "timing", "ik", "wholebody")  # split their cells themselves (ctx.shard)
 EVERY_SHARD_STEPS = ("report",)  # each shard reports its own folder
 
 _CASE = ("library", "robot", "operation", "method", "setting", "workload", "start_policy", "metric")
@@ -37,6 +37,8 @@ ROW_KEYS = {
     "timing.csv": _CASE,
     "ik_summary.csv": _CASE,
     "conformance.csv": ("library_a", "library_b", "robot", "quantity", "statistic"),
+    "wholebody_summary.csv": _CASE,  # cells robot × library (bench.steps.wholebody)
+    "wholebody_runs.csv": ("library", "robot", "method", "workload", "index"),
     # ik_runs: bench.ik_protocol.GROUP_KEY, one IK group (see ik_runs_key)
 }
 

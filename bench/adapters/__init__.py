@@ -59,8 +59,11 @@ def make_adapter(name: str, spec, **options) -> Adapter:
     return cls(spec, **options)
 
 
-def open_adapter(name: str, spec, **options) -> tuple[Adapter | None, str]:
+def open_adapter(name: str, spec, *, floating_base: bool = False, **options) -> tuple[Adapter | None, str]:
     """(adapter, "") or (None, why not): the one way every step opens a library for a robot.
+
+    floating_base=True opens the library's whole-body adapter (bench.adapters.wholebody) or
+    gives (None, "not supported: no floating base / no COM task").
 
     "Why not" is the adapter's AdapterUnavailable text ("not installed: pin", "not run: no
     GPU") or, when the library itself refuses the robot (a model it cannot compile, an
@@ -70,6 +73,10 @@ def open_adapter(name: str, spec, **options) -> tuple[Adapter | None, str]:
     if name not in ADAPTERS:
         make_adapter(name, spec)  # raises the ValueError that names the known adapters
     try:
+        if floating_base:
+            from .wholebody import open_wholebody
+
+            return open_wholebody(name, spec, **options)
         return make_adapter(name, spec, **options), ""
     except AdapterUnavailable as exc:
         return None, str(exc)

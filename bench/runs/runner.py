@@ -28,6 +28,7 @@ STEPS = (
     Step("ik", "bench.steps.ik:run_step", "IK protocol over the workloads (ik_runs.csv, ik_summary.csv)"),
     Step("lecture", "bench.lecture:run_step", "the lecture's experiments and figures"),
     Step("fast_targets", "bench.fast_targets:run_step", "fast-path targets side by side (fast_targets.csv)"),
+    Step("wholebody", "bench.steps.wholebody:run_step", "whole-body IK on a floating base (wholebody_runs.csv, wholebody_summary.csv)"),
     Step("report", "bench.report:run_step", "REPORT.md and plots from the CSVs"),
 )
 

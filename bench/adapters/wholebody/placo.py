@@ -1,0 +1,103 @@
+"""PlaCo's whole-body KinematicsSolver: frame tasks on both soles, a COM task and an
+orientation task on the body, floating base unmasked (RobotWrapper always has one).
+
+    robot = placo.RobotWrapper(urdf); robot.set_T_world_fbase(T_B)
+    solver = placo.KinematicsSolver(robot); solver.mask_fbase(False)
+    solver.add_frame_task(sole, T) × 2, solver.add_com_task(c), solver.add_orientation_task(base, R)
+    every joint but the moving ones: solver.mask_dof(name)
+    loop: solver.solve(True); robot.update_kinematics()   (one QP step each)
+
+Tasks soft with weight 1 (PlaCo's default); joint limits on (its default). COM "xy":
+the COM task's z row gets no weight (task.mask.set_axises("xy")).
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from reference_impl.rotation import rotation_angle
+
+from .._common import JointMap, reference_joint_names, require
+from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, residuals_ok
+
+
+class PlacoWholeBody(WholeBodyAdapter):
+    name = "placo"
+    library = "placo"
+    methods = ("kinematics_solver",)
+
+    def __init__(self, spec):
+        super().__init__(spec)
+        self.placo = require("placo", "placo")
+        self.joint_names = reference_joint_names(spec)
+        self.robot = self.placo.RobotWrapper(str(spec.urdf))
+        names = list(self.robot.joint_names())
+        self.q_map = JointMap(self.joint_names, {n: self.robot.get_joint_offset(n) for n in names}, self.name)
+        self._solvers = {}
+
+    def _solver(self, problem):
+        key = (tuple(problem.soles), problem.com_axes, tuple(problem.moving))
+        if key not in self._solvers:
+            solver = self.placo.KinematicsSolver(self.robot)
+            solver.mask_fbase(False)
+            for name in self.joint_names:
+                if name not in problem.moving:
+                    solver.mask_dof(name)
+            soles = {}
+            for link in problem.soles:
+                task = solver.add_frame_task(link, np.eye(4))
+                task.configure(link, "soft", 1.0, 1.0)
+                soles[link] = task
+            com = solver.add_com_task(np.zeros(3))
+            com.configure("com", "soft", 1.0)
+            if problem.com_axes == "xy":
+                com.mask.set_axises("xy")
+            body = solver.add_orientation_task(self.spec.base_link, np.eye(3))
+            body.configure("body", "soft", 1.0)
+            self._solvers[key] = (solver, soles, com, body)
+        return self._solvers[key]
+
+    def _residuals(self, problem):
+        out = {}
+        for link, T_star in problem.soles.items():
+            T = np.array(self.robot.get_T_world_frame(link))
+            out[f"sole {link}"] = (float(np.linalg.norm(T[:3, 3] - T_star[:3, 3])), rotation_angle(T[:3, :3], T_star[:3, :3]))
+        axes = [0, 1] if problem.com_axes == "xy" else [0, 1, 2]
+        out["com"] = float(np.linalg.norm((np.array(self.robot.com_world()) - problem.com)[axes]))
+        out["body"] = rotation_angle(np.array(self.robot.get_T_world_frame(self.spec.base_link))[:3, :3],
+                                     problem.body_rotation)
+        return out
+
+    def solve(self, problem, start, settings, method):
+        solver, soles, com, body = self._solver(problem)
+        for link, task in soles.items():
+            task.T_world_frame = problem.soles[link]
+        com.target_world = np.asarray(problem.com, dtype=float)
+        body.R_world_frame = problem.body_rotation
+        q = np.array(self.robot.state.q, dtype=float)
+        q[self.q_map.slots] = start.q
+        self.robot.state.q = q
+        self.robot.set_T_world_fbase(start.base)
+        self.robot.update_kinematics()
+        deadline = time.perf_counter() + settings.time_limit
+        steps, success, message = 0, False, ""
+        while True:
+            if residuals_ok(self._residuals(problem), settings):
+                success, message = True, f"converged in {steps} iterations"
+                break
+            if steps >= settings.max_iter or time.perf_counter() > deadline:
+                message = f"stopped after {steps} iterations ({'max_iter' if steps >= settings.max_iter else 'time limit'})"
+                break
+            try:
+                solver.solve(True)
+            except RuntimeError as exc:
+                message = f"placo: {exc}"
+                break
+            self.robot.update_kinematics()
+            steps += 1
+        state = WholeBodyState(np.array(self.robot.get_T_world_fbase()),
+                               self.q_map.gather(np.array(self.robot.state.q, dtype=float)))
+        return WholeBodyOutcome(state, success, steps, message,
+                                "soft tasks weight 1, joint limits on (default), fbase unmasked")

@@ -1,0 +1,61 @@
+"""The reference's whole-body LM (reference_impl.wholebody_ik.solve_wholebody).
+
+Methods: "lm" the lecture's LM on the stacked tasks (limits checked afterwards),
+"lm_interior" the same with ik_limits.InteriorLimits (the barrier keeps the legs
+inside their limits). Its loop stops on the same per-task tolerances as the judge.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from reference_impl import load_robot
+from reference_impl.floating_base import FloatingBase, pose_matrix
+from reference_impl.ik_limits import InteriorLimits
+from reference_impl.com import center_of_mass, com_jacobian
+from reference_impl.wholebody_ik import WholeBodyTarget, solve_wholebody
+
+from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState
+
+LIMITS = {"lm": None, "lm_interior": InteriorLimits()}
+
+
+class ReferenceWholeBody(WholeBodyAdapter):
+    name = "reference"
+    library = "numpy"
+    methods = tuple(LIMITS)
+    conformance = True
+
+    def __init__(self, spec):
+        super().__init__(spec)
+        self.body = FloatingBase(load_robot(spec.urdf))
+
+    def _place(self, state: WholeBodyState) -> None:
+        self.body.forward_kinematics(state.q, state.base[:3, 3], state.base[:3, :3])
+
+    def solve(self, problem, start, settings, method):
+        self._place(start)
+        target = WholeBodyTarget(soles=problem.soles, com=problem.com, com_axes=problem.com_axes,
+                                 body_rotation=problem.body_rotation)
+        result = solve_wholebody(self.body, target, problem.moving, max_iter=settings.max_iter,
+                                 position_tol=settings.position_tol, rotation_tol=settings.rotation_tol,
+                                 limits=LIMITS[method])
+        state = WholeBodyState(pose_matrix(result.p, result.R), result.q)
+        used = "W = lm_weights per sole, w̄ = κ w_p l²" + (", InteriorLimits()" if LIMITS[method] else "")
+        return WholeBodyOutcome(state, result.success, result.iterations, result.message, used)
+
+    def fk(self, state, frames):
+        self._place(state)
+        return np.stack([self.body.transform(f) for f in frames])
+
+    def jacobian(self, state, frame):
+        self._place(state)
+        return self.body.jacobian(frame)
+
+    def com(self, state):
+        self._place(state)
+        return center_of_mass(self.body)
+
+    def com_jacobian(self, state):
+        self._place(state)
+        return com_jacobian(self.body)

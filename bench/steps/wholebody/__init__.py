@@ -1,0 +1,105 @@
+"""The whole-body step: IK on a floating base (both soles, the COM, the body) for every
+robot of the run and every library (wholebody_runs.csv, wholebody_summary.csv, a figure).
+
+    python -m bench wholebody --profile smoke --robot op3 --library reference --library pinocchio
+
+Workloads: workloads.py; judging: measure.py; tables: tables.py; conformance against the
+reference: conformance.py; the report section and figure: report.py. A library without a
+whole-body adapter, a robot whose legs cannot take sole poses, and a workload that cannot be
+made all give rows saying why.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from ...runs.context import RUNS_FLOAT_FORMAT, RunContext
+from .report import FIGURE_FILE, plot_walk, report_section
+from .tables import RUNS_FILE, SUMMARY_FILE
+
+__all__ = ["FIGURE_FILE", "report_section", "run_step"]
+
+
+def settings_from_config():
+    from ...adapters.wholebody.base import WholeBodySettings
+    from .workloads import CONFIG
+
+    tol, solver = CONFIG["tolerance"], CONFIG["solver"]
+    static = WholeBodySettings(tol["position"], tol["rotation"], solver["max_iter"], solver["time_limit"])
+    tick = WholeBodySettings(tol["position"], tol["rotation"], solver["max_iter_tick"], solver["time_limit"])
+    return static, tick
+
+
+def make_workloads(spec, profile, seed: int):
+    """[(name, Workload | None, why)] for the robot, in WORKLOADS order."""
+    from . import workloads as w
+
+    makers = {
+        "static": lambda: w.static_workload(spec, profile.wholebody_static, seed),
+        "sway": lambda: w.sway_workload(spec, profile.wholebody_loop_ticks, profile.wholebody_rate_hz),
+        "squat": lambda: w.squat_workload(spec, profile.wholebody_loop_ticks, profile.wholebody_rate_hz),
+        "walk": lambda: w.walk_workload(spec, profile.wholebody_walk_steps, profile.wholebody_rate_hz),
+    }
+    out = []
+    for name in w.WORKLOADS:
+        try:
+            out.append((name, makers[name](), ""))
+        except w.WorkloadNotApplicable as exc:
+            out.append((name, None, str(exc)))
+    return out
+
+
+def run_step(ctx: RunContext) -> list[Path]:
+    import pandas as pd
+
+    from ...adapters import open_adapter
+    from ...results import adapter_library_version, summary_frame, write_summary, write_table
+    from ...threads import single_thread
+    from .conformance import conformance_rows, random_states
+    from .measure import RUN_COLUMNS, Judge, run_workload
+    from .tables import status_rows, summarize
+
+    static, tick = settings_from_config()
+    runs, rows = [], []
+    version = adapter_library_version
+    with single_thread():
+        for spec in ctx.specs():
+            libraries = ctx.shard.libraries(spec.name, ctx.libraries) if ctx.shard else ctx.libraries
+            workloads = make_workloads(spec, ctx.profile, ctx.seed)
+            judge = Judge(spec, static)
+            reference, _ = open_adapter("reference", spec, floating_base=True)
+            states = random_states(reference, ctx.profile.wholebody_conformance_states, ctx.seed)
+            for name in libraries:
+                adapter, why = open_adapter(name, spec, floating_base=True)
+                if adapter is None:
+                    rows += status_rows(name, version(name), spec.name, [w for w, _, _ in workloads], why)
+                    print(f"[wholebody {spec.name}] {name}: {why}", file=ctx.progress_stream)
+                    continue
+                if adapter.conformance and name != "reference":
+                    rows += conformance_rows(adapter, reference, spec, states, version(name))
+                methods = [m for m in adapter.methods
+                           if ctx.profile.wholebody_reference_interior or m != "lm_interior"]
+                for method in methods:
+                    for workload_name, workload, why in workloads:
+                        if workload is None:
+                            rows += status_rows(name, version(name), spec.name, [workload_name], why)
+                            continue
+                        print(f"[wholebody {spec.name}] {name} {method} {workload_name}: "
+                              f"{len(workload.problems)} solves", file=ctx.progress_stream, flush=True)
+                        runs += run_workload(adapter, method, workload, static, tick, judge, spec.name)
+    frame = pd.DataFrame(runs, columns=list(RUN_COLUMNS))
+    if len(frame):
+        rows = summarize(frame, version) + rows
+    meta = ctx.metadata("wholebody", wholebody_settings={"static": static.__dict__, "tick": tick.__dict__},
+                        wholebody_config=_config())
+    runs_csv, summary_csv = ctx.out / RUNS_FILE, ctx.out / SUMMARY_FILE
+    write_table(frame, runs_csv, meta, RUNS_FLOAT_FORMAT)
+    write_summary(summary_frame(rows), summary_csv, meta)
+    written = [runs_csv, summary_csv]
+    figure = plot_walk(ctx.out)
+    return written + ([figure] if figure else [])
+
+
+def _config() -> dict:
+    return tomllib.loads(Path(__file__).with_name("wholebody.toml").read_text())
