@@ -121,6 +121,19 @@ def ik_measures(folder: Path) -> list[pd.DataFrame]:
     return out
 
 
+def wholebody_measures(folder: Path) -> list[pd.DataFrame]:
+    """Whole-body IK (bench/steps/wholebody): success_rate (n = n_solves), time_median, stance slip."""
+    frame = _long(folder / "wholebody_summary.csv")
+    if frame is None:
+        return []
+    key = [c for c in CASE if c != "operation"]
+    solves = frame[frame["metric"] == "n_solves"].set_index(key)["value"]
+    success = frame[frame["metric"] == "success_rate"]
+    return [_measure(success, "success", n=solves.reindex(pd.MultiIndex.from_frame(success[key])).to_numpy()),
+            _measure(frame[frame["metric"] == "time_median"], "time"),
+            _measure(frame[frame["metric"] == "stance_slip_max"], "deviation")]
+
+
 def conformance_measures(folder: Path) -> list[pd.DataFrame]:
     """The largest deviation of every library pair and quantity."""
     path = folder / "conformance.csv"
@@ -144,7 +157,8 @@ def measures(folder: Path) -> pd.DataFrame:
     folder = Path(folder)
     if not folder.is_dir():
         raise CompareError(f"{folder}: not a results folder")
-    parts = [*timing_measures(folder), *ik_measures(folder), *conformance_measures(folder)]
+    parts = [*timing_measures(folder), *ik_measures(folder), *conformance_measures(folder),
+             *wholebody_measures(folder)]
     if not parts:
         raise CompareError(f"{folder}: holds none of timing.csv, ik_summary.csv, conformance.csv")
     return pd.concat(parts, ignore_index=True)

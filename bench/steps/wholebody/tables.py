@@ -20,8 +20,9 @@ def summarize(runs, version_of) -> list[dict]:
         def row(metric, value, unit, note=""):
             rows.append(summary_row(library=library, library_version=version_of(library), robot=robot,
                                     operation=OPERATION, method=method, workload=workload, metric=metric,
-                                    value=value, unit=unit, setting=str(len(group)), note=note))
+                                    value=value, unit=unit, note=note))
         success = group["success"].astype(bool)
+        row("n_solves", float(len(group)), "count", "static targets, or control ticks of a loop")
         row("success_rate", 100.0 * success.mean(), "%", "every task within tolerance, stance feet first")
         row("library_flag_agreement", 100.0 * (group["library_success"].astype(bool) == success).mean(), "%")
         row("time_median", float(np.median(group["time_s"])), "s")
