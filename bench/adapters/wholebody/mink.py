@@ -8,7 +8,9 @@ orientation as a FrameTask with position_cost 0 (mink's humanoid examples' pelvi
 
 Joints that do not move (arms, torso, head) get the range [nominal, nominal], so that
 ConfigurationLimit holds them (mink has no joint mask). Costs 1; ComTask cost [1, 1, 0] for "xy".
-qpos of the free joint: [p_B, quaternion (w, x, y, z)].
+qpos of the free joint: [p_B, quaternion (w, x, y, z)]; its qvel: the body origin's velocity in
+world axes, the angular velocity in the body's LOCAL axes. Conformance (mj_jacBody,
+mj_jacSubtreeCom after mj_kinematics + mj_comPos): the angular base columns × R_Bᵀ give ours.
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ class MinkWholeBody(WholeBodyAdapter):
     name = "mink"
     library = "mink"
     methods = ("qp_daqp",)
+    conformance = True
 
     def __init__(self, spec):
         super().__init__(spec)
@@ -46,6 +49,7 @@ class MinkWholeBody(WholeBodyAdapter):
         if missing:
             raise ValueError(f"mink: the MuJoCo model has no joint(s) {missing}")
         self.q_adr = np.array([self.model.jnt_qposadr[self.jid[n]] for n in self.joint_names])
+        self.v_adr = np.array([self.model.jnt_dofadr[self.jid[n]] for n in self.joint_names])
         self.base = mujoco.mj_name2id(self.model, mujoco.mjtObj.mjOBJ_BODY, spec.base_link)
         self.bodies = {}
         self._held = None
@@ -69,14 +73,50 @@ class MinkWholeBody(WholeBodyAdapter):
             self.bodies[link] = b
         return self.bodies[link]
 
-    def solve(self, problem, start, settings, method):
-        mink, mujoco = self.mink, self.mujoco
-        self._hold(problem.moving, start.q)
+    def _qpos(self, state) -> np.ndarray:
         qpos = np.array(self.model.qpos0)
         quat = np.zeros(4)
-        mujoco.mju_mat2Quat(quat, np.ascontiguousarray(start.base[:3, :3]).ravel())
-        qpos[:3], qpos[3:7] = start.base[:3, 3], quat
-        qpos[self.q_adr] = start.q
+        self.mujoco.mju_mat2Quat(quat, np.ascontiguousarray(state.base[:3, :3]).ravel())
+        qpos[:3], qpos[3:7] = state.base[:3, 3], quat
+        qpos[self.q_adr] = state.q
+        return qpos
+
+    # -- conformance ------------------------------------------------------------------------
+    def _place(self, state) -> None:
+        self.data.qpos[:] = self._qpos(state)
+        self.mujoco.mj_kinematics(self.model, self.data)
+        self.mujoco.mj_comPos(self.model, self.data)
+
+    def _ours(self, jacp, jacr, R_B):
+        J = np.vstack([jacp, jacr]) if jacr is not None else jacp
+        base = J[:, :6].copy()
+        base[:, 3:6] = base[:, 3:6] @ R_B.T
+        return np.hstack([base, J[:, self.v_adr]])
+
+    def fk(self, state, frames):
+        self._place(state)
+        return np.stack([body_pose(self.data, self._body(f)) for f in frames])
+
+    def jacobian(self, state, frame):
+        self._place(state)
+        jacp, jacr = np.zeros((3, self.model.nv)), np.zeros((3, self.model.nv))
+        self.mujoco.mj_jacBody(self.model, self.data, jacp, jacr, self._body(frame))
+        return self._ours(jacp, jacr, state.base[:3, :3])
+
+    def com(self, state):
+        self._place(state)
+        return np.array(self.data.subtree_com[self.base])
+
+    def com_jacobian(self, state):
+        self._place(state)
+        jacp = np.zeros((3, self.model.nv))
+        self.mujoco.mj_jacSubtreeCom(self.model, self.data, jacp, self.base)
+        return self._ours(jacp, None, state.base[:3, :3])
+
+    def solve(self, problem, start, settings, method):
+        mink = self.mink
+        self._hold(problem.moving, start.q)
+        qpos = self._qpos(start)
         conf = mink.Configuration(self.model, qpos)
         tasks = []
         for link, T in problem.soles.items():

@@ -9,6 +9,8 @@ orientation task on the body, floating base unmasked (RobotWrapper always has on
 
 Tasks soft with weight 1 (PlaCo's default); joint limits on (its default). COM "xy":
 the COM task's z row gets no weight (task.mask.set_axises("xy")).
+Conformance: frame_jacobian(frame, "local_world_aligned") and com_jacobian() are over PlaCo's v,
+whose base part is Pinocchio's free-flyer (local axes): converted with base_columns_from_local.
 """
 
 from __future__ import annotations
@@ -17,6 +19,7 @@ import time
 
 import numpy as np
 
+from reference_impl.floating_base import base_columns_from_local
 from reference_impl.rotation import rotation_angle
 
 from .._common import JointMap, reference_joint_names, require
@@ -27,6 +30,7 @@ class PlacoWholeBody(WholeBodyAdapter):
     name = "placo"
     library = "placo"
     methods = ("kinematics_solver",)
+    conformance = True
 
     def __init__(self, spec):
         super().__init__(spec)
@@ -35,7 +39,35 @@ class PlacoWholeBody(WholeBodyAdapter):
         self.robot = self.placo.RobotWrapper(str(spec.urdf))
         names = list(self.robot.joint_names())
         self.q_map = JointMap(self.joint_names, {n: self.robot.get_joint_offset(n) for n in names}, self.name)
+        self.v_map = JointMap(self.joint_names, {n: self.robot.get_joint_v_offset(n) for n in names}, self.name)
         self._solvers = {}
+
+    def _place(self, state) -> None:
+        q = np.array(self.robot.state.q, dtype=float)
+        q[self.q_map.slots] = state.q
+        self.robot.state.q = q
+        self.robot.set_T_world_fbase(state.base)
+        self.robot.update_kinematics()
+
+    def _world_columns(self, J, R_B):
+        return np.hstack([base_columns_from_local(J[:, :6], R_B), J[:, self.v_map.slots]])
+
+    def fk(self, state, frames):
+        self._place(state)
+        return np.stack([np.array(self.robot.get_T_world_frame(f)) for f in frames])
+
+    def jacobian(self, state, frame):
+        self._place(state)
+        return self._world_columns(np.array(self.robot.frame_jacobian(frame, "local_world_aligned")),
+                                   state.base[:3, :3])
+
+    def com(self, state):
+        self._place(state)
+        return np.array(self.robot.com_world(), dtype=float)
+
+    def com_jacobian(self, state):
+        self._place(state)
+        return self._world_columns(np.array(self.robot.com_jacobian()), state.base[:3, :3])
 
     def _solver(self, problem):
         key = (tuple(problem.soles), problem.com_axes, tuple(problem.moving))
@@ -76,11 +108,7 @@ class PlacoWholeBody(WholeBodyAdapter):
             task.T_world_frame = problem.soles[link]
         com.target_world = np.asarray(problem.com, dtype=float)
         body.R_world_frame = problem.body_rotation
-        q = np.array(self.robot.state.q, dtype=float)
-        q[self.q_map.slots] = start.q
-        self.robot.state.q = q
-        self.robot.set_T_world_fbase(start.base)
-        self.robot.update_kinematics()
+        self._place(start)
         deadline = time.perf_counter() + settings.time_limit
         steps, success, message = 0, False, ""
         while True:
