@@ -11,7 +11,8 @@
     walk     the tracking step's Kajita pattern (bench.trajectories.walking) in the world
              frame: stance soles fixed, the swing sole moving, the COM on the LIPM path
 
-The loops are warm-started: each tick starts from the previous tick's result. The
+The loops are warm-started: each tick starts from the previous tick's result (the walk's
+first tick from the nominal posture with the pattern's first body pose). The
 nominal stance: the nominal posture with the base at the height that puts the lower sole
 on the ground (z = 0), base orientation the identity.
 """
@@ -211,4 +212,5 @@ def walk_workload(spec, steps: int, rate_hz: float, pattern_fn=None) -> Workload
         problems.append(problem(spec, soles, pattern.com[k], CONFIG["walk"]["com_axes"], pattern.body[k][:3, :3]))
         side = pattern.support[k]
         support.append(tuple(spec.feet.values()) if side == "double" else (spec.feet[side],))
-    return Workload("walk", tuple(problems), stance.state, True, np.asarray(pattern.t), tuple(support))
+    start = WholeBodyState(np.asarray(pattern.body[0], dtype=float), stance.state.q)  # nominal posture, the pattern's body
+    return Workload("walk", tuple(problems), start, True, np.asarray(pattern.t), tuple(support))
