@@ -33,6 +33,9 @@ def plot_walk(out_dir: Path) -> Path | None:
         return None
     import matplotlib
 
+    from .workloads import CONFIG
+
+    tolerance = CONFIG["tolerance"]["position"]
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
@@ -48,7 +51,9 @@ def plot_walk(out_dir: Path) -> Path | None:
         axes[1, col].set_ylabel("stance-foot slip [mm]")
         axes[1, col].set_xlabel("t [s]")
         for ax in axes[:, col]:
+            ax.axhline(1e3 * tolerance, color="k", linestyle="--", linewidth=0.8, label="tolerance")
             ax.set_yscale("symlog", linthresh=1e-6)
+            ax.set_ylim(bottom=0.0)
             ax.grid(True, alpha=0.3)
     axes[0, -1].legend(fontsize=7)
     fig.tight_layout()
@@ -97,8 +102,10 @@ def report_section(out_dir, robots) -> str:
             value = f"{r['value']:.2e}" if r["status"] == "ok" else r["status"]
             lines.append(f"| {r['robot']} | {r['library']} | {r['setting']} | {value} | {r['note'] if r['status'] == 'ok' else ''} |")
         lines.append("")
-    if (out_dir / FIGURE_FILE).is_file():
-        lines += [f"![COM error and stance-foot slip over time]({FIGURE_FILE})", ""]
+    if (out_dir / FIGURE_FILE).is_file() and runs is not None:
+        shown = "walk" if (runs["workload"] == "walk").any() else "sway (the walk did not run)"
+        lines += [f"COM error and stance-foot slip per control tick on the {shown}; dashed: the tolerance.", "",
+                  f"![COM error and stance-foot slip over time]({FIGURE_FILE})", ""]
     return "\n".join(lines)
 
 
