@@ -118,3 +118,16 @@ def test_step_writes_tables_rows_for_every_library_and_the_report(tmp_path):
     assert len(conf) == 4 and (conf["value"] <= 1e-12).all()
     text = report_section(tmp_path, ["op3"])
     assert "### op3" in text and "roboticstoolbox" in text
+
+
+def test_a_library_that_raises_gets_a_failed_row(op3):
+    class Raising:
+        name = "raising"
+
+        def solve(self, problem, start, settings, method):
+            raise RuntimeError("QP infeasible at the first tick")
+
+    static, tick = settings_from_config()
+    rows = run_workload(Raising(), "qp", squat_workload(op3, 2, 20.0), static, tick, Judge(op3, static), op3.name)
+    assert [r["success"] for r in rows] == [False, False]
+    assert rows[0]["failure"].startswith("error: RuntimeError: QP infeasible")

@@ -51,54 +51,64 @@ def make_workloads(spec, profile, seed: int):
 
 
 def run_step(ctx: RunContext) -> list[Path]:
+    """Every robot × library of the run (this shard's) → the tables, the figure.
+    (No bench.threads.single_thread: none of these libraries uses torch, and it would import it.)"""
     import pandas as pd
 
-    from ...adapters import open_adapter
     from ...results import adapter_library_version, summary_frame, write_summary, write_table
-    from ...threads import single_thread
-    from .conformance import conformance_rows, random_states
-    from .measure import RUN_COLUMNS, Judge, run_workload
-    from .tables import status_rows, summarize
+    from .measure import RUN_COLUMNS
+    from .tables import summarize
 
     static, tick = settings_from_config()
     runs, rows = [], []
-    version = adapter_library_version
-    with single_thread():
-        for spec in ctx.specs():
-            libraries = ctx.shard.libraries(spec.name, ctx.libraries) if ctx.shard else ctx.libraries
-            workloads = make_workloads(spec, ctx.profile, ctx.seed)
-            judge = Judge(spec, static)
-            reference, _ = open_adapter("reference", spec, floating_base=True)
-            states = random_states(reference, ctx.profile.wholebody_conformance_states, ctx.seed)
-            for name in libraries:
-                adapter, why = open_adapter(name, spec, floating_base=True)
-                if adapter is None:
-                    rows += status_rows(name, version(name), spec.name, [w for w, _, _ in workloads], why)
-                    print(f"[wholebody {spec.name}] {name}: {why}", file=ctx.progress_stream)
-                    continue
-                if adapter.conformance and name != "reference":
-                    rows += conformance_rows(adapter, reference, spec, states, version(name))
-                methods = [m for m in adapter.methods
-                           if ctx.profile.wholebody_reference_interior or m != "lm_interior"]
-                for method in methods:
-                    for workload_name, workload, why in workloads:
-                        if workload is None:
-                            rows += status_rows(name, version(name), spec.name, [workload_name], why)
-                            continue
-                        print(f"[wholebody {spec.name}] {name} {method} {workload_name}: "
-                              f"{len(workload.problems)} solves", file=ctx.progress_stream, flush=True)
-                        runs += run_workload(adapter, method, workload, static, tick, judge, spec.name)
+    for spec in ctx.specs():
+        robot_runs, robot_rows = measure_robot(ctx, spec, static, tick)
+        runs += robot_runs
+        rows += robot_rows
     frame = pd.DataFrame(runs, columns=list(RUN_COLUMNS))
     if len(frame):
-        rows = summarize(frame, version) + rows
+        rows = summarize(frame, adapter_library_version) + rows
     meta = ctx.metadata("wholebody", wholebody_settings={"static": static.__dict__, "tick": tick.__dict__},
                         wholebody_config=_config())
     runs_csv, summary_csv = ctx.out / RUNS_FILE, ctx.out / SUMMARY_FILE
     write_table(frame, runs_csv, meta, RUNS_FLOAT_FORMAT)
     write_summary(summary_frame(rows), summary_csv, meta)
-    written = [runs_csv, summary_csv]
     figure = plot_walk(ctx.out)
-    return written + ([figure] if figure else [])
+    return [runs_csv, summary_csv] + ([figure] if figure else [])
+
+
+def measure_robot(ctx: RunContext, spec, static, tick) -> tuple[list[dict], list[dict]]:
+    """(per-solve rows, summary status and conformance rows) of one robot."""
+    from ...adapters import open_adapter
+    from ...results import adapter_library_version as version
+    from .conformance import conformance_rows, random_states
+    from .measure import Judge, run_workload
+    from .tables import status_rows
+
+    runs, rows = [], []
+    libraries = ctx.shard.libraries(spec.name, ctx.libraries) if ctx.shard else ctx.libraries
+    workloads = make_workloads(spec, ctx.profile, ctx.seed)
+    judge = Judge(spec, static)
+    reference, _ = open_adapter("reference", spec, floating_base=True)
+    states = random_states(reference, ctx.profile.wholebody_conformance_states, ctx.seed)
+    for name in libraries:
+        adapter, why = open_adapter(name, spec, floating_base=True)
+        if adapter is None:
+            rows += status_rows(name, version(name), spec.name, [w for w, _, _ in workloads], why)
+            print(f"[wholebody {spec.name}] {name}: {why}", file=ctx.progress_stream)
+            continue
+        if adapter.conformance and name != "reference":
+            rows += conformance_rows(adapter, reference, spec, states, version(name))
+        methods = [m for m in adapter.methods if ctx.profile.wholebody_reference_interior or m != "lm_interior"]
+        for method in methods:
+            for workload_name, workload, why in workloads:
+                if workload is None:
+                    rows += status_rows(name, version(name), spec.name, [workload_name], why)
+                    continue
+                print(f"[wholebody {spec.name}] {name} {method} {workload_name}: {len(workload.problems)} solves",
+                      file=ctx.progress_stream, flush=True)
+                runs += run_workload(adapter, method, workload, static, tick, judge, spec.name)
+    return runs, rows
 
 
 def _config() -> dict:
