@@ -65,7 +65,8 @@ def plot_walk(out_dir: Path) -> Path | None:
 
 def report_section(out_dir, robots) -> str:
     """Markdown: per robot, which library keeps both feet planted and the COM on track, at what
-    latency; then the table of every library × method × workload and the conformance rows."""
+    latency; then the table of every library × method × workload and the conformance rows.
+    Writes the figure (plot_walk) when the folder has runs but no figure (a merged folder)."""
     out_dir = Path(out_dir)
     runs, summary = _read(out_dir)
     lines = ["## Whole-body IK on a floating base", ""]
@@ -102,6 +103,8 @@ def report_section(out_dir, robots) -> str:
             value = f"{r['value']:.2e}" if r["status"] == "ok" else r["status"]
             lines.append(f"| {r['robot']} | {r['library']} | {r['setting']} | {value} | {r['note'] if r['status'] == 'ok' else ''} |")
         lines.append("")
+    if runs is not None and len(runs) and not (out_dir / FIGURE_FILE).is_file():
+        plot_walk(out_dir)  # a merged folder: the figure is rebuilt from the merged runs
     if (out_dir / FIGURE_FILE).is_file() and runs is not None:
         shown = "walk" if (runs["workload"] == "walk").any() else "sway (the walk did not run)"
         lines += [f"COM error and stance-foot slip per control tick on the {shown}; dashed: the tolerance.", "",
