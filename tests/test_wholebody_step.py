@@ -131,3 +131,19 @@ def test_a_library_that_raises_gets_a_failed_row(op3):
     rows = run_workload(Raising(), "qp", squat_workload(op3, 2, 20.0), static, tick, Judge(op3, static), op3.name)
     assert [r["success"] for r in rows] == [False, False]
     assert rows[0]["failure"].startswith("error: RuntimeError: QP infeasible")
+
+
+@pytest.mark.end_to_end
+def test_drake_floating_base_matches_the_reference_and_solves_a_stance(op3):
+    pytest.importorskip("pydrake")
+    from bench.adapters.wholebody.drake import DrakeWholeBody
+    from bench.adapters.wholebody.reference import ReferenceWholeBody
+    from bench.steps.wholebody.conformance import conformance_rows, random_states
+
+    drake, reference = DrakeWholeBody(op3), ReferenceWholeBody(op3)
+    rows = conformance_rows(drake, reference, op3, random_states(reference, 2, 1), "test")
+    assert [r["status"] for r in rows] == ["ok"] * 4 and max(r["value"] for r in rows) < 1e-12
+    static, tick = settings_from_config()
+    result = run_workload(drake, "snopt_constraints", static_workload(op3, 1, seed=2), static, tick,
+                          Judge(op3, static), op3.name)
+    assert result[0]["stance_slip_m"] < static.position_tol, result[0]

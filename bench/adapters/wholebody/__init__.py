@@ -21,9 +21,11 @@ WHOLEBODY = {
     "pink": "bench.adapters.wholebody.pink:PinkWholeBody",
     "mink": "bench.adapters.wholebody.mink:MinkWholeBody",
     "placo": "bench.adapters.wholebody.placo:PlacoWholeBody",
+    "drake": "bench.adapters.wholebody.drake:DrakeWholeBody",  # once "drake" is in bench.adapters.ADAPTERS
 }
 NOT_SUPPORTED = "not supported: no floating base / no COM task"
-NOT_YET = {"drake": "not supported yet: Drake's whole-body adapter (InverseKinematics + COM constraint) is not written"}
+NOT_YET = {"klampt": "not supported yet: Klampt has a floating base and a COM Jacobian, its whole-body adapter "
+                     "is not written"}
 
 
 def wholebody_class(name: str) -> type[WholeBodyAdapter] | None:
