@@ -56,7 +56,7 @@ class DrakeWholeBody(WholeBodyAdapter):
         plant.Finalize()
         self.context = plant.CreateDefaultContext()
         self.base = plant.GetBodyByName(spec.base_link)
-        if not self.base.is_floating():
+        if not self.base.is_floating_base_body():
             raise ValueError(f"drake: base link {spec.base_link!r} of {spec.urdf} is not a free body")
         movable = [j for j in (plant.get_joint(i) for i in plant.GetJointIndices()) if j.num_positions() == 1]
         self.q_map = JointMap(self.joint_names, {j.name(): j.position_start() for j in movable}, self.name)
