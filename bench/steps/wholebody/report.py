@@ -85,7 +85,7 @@ def report_section(out_dir, robots) -> str:
         lines.append(_answer(cells))
         lines += ["", "| library | method | workload | success % | median ms | p99 ms | stance slip mm | "
                       "COM err mm | limit viol. | status |", "|---|---|---|---|---|---|---|---|---|---|"]
-        for (library, method, workload), g in cells.groupby(["library", "method", "workload"], sort=False):
+        for (library, method, workload), g in _collapsed(cells):
             value = dict(zip(g["metric"], g["value"]))
             status = "; ".join(sorted(set(g["status"]) - {"ok"})) or "ok"
             fails = g.loc[g["metric"] == "failures", "note"]
@@ -112,10 +112,22 @@ def report_section(out_dir, robots) -> str:
     return "\n".join(lines)
 
 
+def _collapsed(cells):
+    """(library, method, workload) groups; a library whose every row has one status that is not
+    "ok" (not supported, not applicable) is one group, workload "all"."""
+    for library, rows in cells.groupby("library", sort=False):
+        statuses = set(rows["status"])
+        if len(statuses) == 1 and statuses != {"ok"}:
+            yield (library, "", "all"), rows.head(1)
+            continue
+        yield from rows.groupby(["library", "method", "workload"], sort=False)
+
+
 def _answer(cells) -> str:
     loops = cells[cells["workload"].isin(LOOPS) & (cells["metric"] == "success_rate") & (cells["status"] == "ok")]
     if not len(loops):
-        return "No loop workload ran for this robot."
+        why = sorted(w for w in set(cells["status"]) if w.startswith("not applicable"))
+        return "No loop workload ran for this robot" + (f" ({why[0]})." if why else ".")
     good = []
     for (library, method), g in loops.groupby(["library", "method"], sort=False):
         if len(g) and (g["value"] >= 100.0).all():

@@ -67,8 +67,8 @@ def legs_of(spec) -> tuple[str, ...]:
 def check_applicable(spec) -> None:
     short = [s for s in ("left", "right") if not spec.full_pose(s)]
     if short:
-        raise WorkloadNotApplicable(f"not applicable: the {', '.join(short)} leg has fewer than 6 joints "
-                                    "(a sole pose is 6 constraints)")
+        legs = "both legs have" if len(short) == 2 else f"the {short[0]} leg has"
+        raise WorkloadNotApplicable(f"not applicable: {legs} fewer than 6 joints (a sole pose is 6 constraints)")
 
 
 def nominal_stance(spec) -> Stance:
