@@ -147,3 +147,22 @@ def test_drake_floating_base_matches_the_reference_and_solves_a_stance(op3):
     result = run_workload(drake, "snopt_constraints", static_workload(op3, 1, seed=2), static, tick,
                           Judge(op3, static), op3.name)
     assert result[0]["stance_slip_m"] < static.position_tol, result[0]
+
+
+@pytest.mark.end_to_end
+@pytest.mark.parametrize("library", ["placo", "pink", "mink"])
+def test_peer_keeps_the_feet_planted_and_matches_the_reference(op3, library):
+    adapter, why = open_adapter(library, op3, floating_base=True)
+    if adapter is None:
+        pytest.skip(why)  # the library is not installed here: its row says so in a run
+    static, tick = settings_from_config()
+    rows = run_workload(adapter, adapter.methods[0], squat_workload(op3, 4, 20.0), static, tick,
+                        Judge(op3, static), op3.name)
+    assert all(r["success"] for r in rows), [(r["failure"], r["message"]) for r in rows]
+    if adapter.conformance:
+        from bench.adapters.wholebody.reference import ReferenceWholeBody
+        from bench.steps.wholebody.conformance import conformance_rows, random_states
+
+        reference = ReferenceWholeBody(op3)
+        conf = conformance_rows(adapter, reference, op3, random_states(reference, 2, 4), "test")
+        assert max(r["value"] for r in conf) < 1e-12, conf
