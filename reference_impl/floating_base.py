@@ -59,6 +59,11 @@ class FloatingBase:
         return BASE_DOF + self.robot.dof
 
     @property
+    def q(self) -> np.ndarray:
+        """The joint angles, robot.joint_names order."""
+        return self.robot.joint_angles()
+
+    @property
     def pose(self) -> np.ndarray:
         """T_B, the base pose in the world (4×4)."""
         return pose_matrix(self.p, self.R)
@@ -107,6 +112,19 @@ class FloatingBase:
             columns = [BASE_DOF + robot.joint_index(j) for j in route]
             J[:, columns] = robot.jacobian(link)  # the lecture's columns, world axes already
         return J
+
+
+    def center_of_mass(self) -> np.ndarray:
+        """The whole robot's COM in the world (com.center_of_mass)."""
+        from .com import center_of_mass
+
+        return center_of_mass(self)
+
+    def com_jacobian(self) -> np.ndarray:
+        """3 × (6 + dof) COM Jacobian (com.com_jacobian)."""
+        from .com import com_jacobian
+
+        return com_jacobian(self)
 
 
 def pose_matrix(p: np.ndarray, R: np.ndarray) -> np.ndarray:

@@ -39,7 +39,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import ik
-from .com import center_of_mass, com_jacobian
 from .floating_base import BASE_DOF, integrate
 from .ik_limits import interior_start, lm_interior_step
 from .rotation import rotation_angle, rotation_log
@@ -90,7 +89,7 @@ def task_residuals(body, target: WholeBodyTarget) -> dict:
         out[f"sole {link}"] = (float(np.linalg.norm(T_star[:3, 3] - T[:3, 3])),
                                rotation_angle(T[:3, :3], T_star[:3, :3]))
     axes = list(COM_AXES[target.com_axes])
-    out["com"] = float(np.linalg.norm((np.asarray(target.com) - center_of_mass(body))[axes]))
+    out["com"] = float(np.linalg.norm((np.asarray(target.com) - body.center_of_mass())[axes]))
     if target.body_rotation is not None:
         out["body"] = rotation_angle(body.R, target.body_rotation)
     return out
@@ -103,8 +102,8 @@ def stacked_task(body, target: WholeBodyTarget, columns: np.ndarray) -> tuple[np
         errors.append(ik.calc_vw_err(T_star, body.transform(link)))
         rows.append(body.jacobian(link))
     axes = list(COM_AXES[target.com_axes])
-    errors.append((np.asarray(target.com) - center_of_mass(body))[axes])
-    rows.append(com_jacobian(body)[axes])
+    errors.append((np.asarray(target.com) - body.center_of_mass())[axes])
+    rows.append(body.com_jacobian()[axes])
     if target.body_rotation is not None:
         errors.append(body.R @ rotation_log(body.R.T @ target.body_rotation))
         J_b = np.zeros((3, body.dof))
@@ -143,6 +142,9 @@ def solve_wholebody(body, target: WholeBodyTarget, moving, *, max_iter: int = 10
                     rotation_tol: float = 1e-6, limits=None) -> WholeBodyResult:
     """The stacked LM of the module docstring from the body's current state.
 
+    body: a floating_base.FloatingBase, or any object with its interface (forward_kinematics,
+    transform, jacobian, center_of_mass, com_jacobian, p, R, q, dof, robot for names and limits),
+    such as reference_impl.fast.floating_base.FastFloatingBase.
     moving: names of the joints that move (the legs). On return the body holds the
     result with forward kinematics current. ValueError for an unknown joint or sole."""
     robot = body.robot
@@ -154,7 +156,7 @@ def solve_wholebody(body, target: WholeBodyTarget, moving, *, max_iter: int = 10
     lower = np.concatenate([np.full(BASE_DOF, -np.inf), lower_all[joints]])
     upper = np.concatenate([np.full(BASE_DOF, np.inf), upper_all[joints]])
     W, w_bar, l = task_weights(body, target)
-    q = robot.joint_angles()
+    q = body.q
     if limits is not None:
         q[joints] = interior_start(q[joints], lower[BASE_DOF:], upper[BASE_DOF:])
         scale = ik.KAJITA_W_POS * l**2
@@ -193,7 +195,7 @@ def solve_wholebody(body, target: WholeBodyTarget, moving, *, max_iter: int = 10
         full[columns] = dx
         p, R, q = integrate(p, R, q, full)
         body.forward_kinematics(q, p, R)
-    q = robot.joint_angles()
+    q = body.q
     outside = [robot.joint_names[i] for i in joints if not lower_all[i] <= q[i] <= upper_all[i]]
     if converged:
         message = (f"converged outside the joint limits of {', '.join(outside)}" if outside

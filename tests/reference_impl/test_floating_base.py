@@ -67,3 +67,25 @@ def test_a_bad_base_pose_is_named():
         body.forward_kinematics(None, np.zeros(2), np.eye(3))
     with pytest.raises(ValueError, match="base pose"):
         body.set_base(np.array([0.0, np.nan, 0.0]), rpy_to_matrix([0, 0, 0]))
+
+
+@pytest.mark.parametrize("fk", ["numpy", pytest.param("numba", marks=pytest.mark.end_to_end)])
+def test_fast_floating_base_equals_the_recursion(fk):
+    from reference_impl import load_robot
+    from reference_impl.fast import FastPathUnavailable, compile_layout
+    from reference_impl.fast.floating_base import FastFloatingBase
+
+    spec, body = op3_body()
+    try:
+        fast = FastFloatingBase(compile_layout(load_robot(spec.urdf)), fk=fk)
+    except FastPathUnavailable as exc:
+        pytest.skip(str(exc))  # numba not installed
+    for seed in (0, 1):
+        q, p, R = random_state(body.robot, seed)
+        body.forward_kinematics(q, p, R)
+        fast.forward_kinematics(q, p, R)
+        for link in spec.feet.values():
+            np.testing.assert_allclose(fast.transform(link), body.transform(link), atol=1e-14)
+            np.testing.assert_allclose(fast.jacobian(link), body.jacobian(link), atol=1e-14)
+        np.testing.assert_allclose(fast.center_of_mass(), body.center_of_mass(), atol=1e-14)
+        np.testing.assert_allclose(fast.com_jacobian(), body.com_jacobian(), atol=1e-14)

@@ -2,7 +2,9 @@
 
 Methods: "lm" the lecture's LM on the stacked tasks (limits checked afterwards),
 "lm_interior" the same with ik_limits.InteriorLimits (the barrier keeps the legs
-inside their limits). Its loop stops on the same per-task tolerances as the judge.
+inside their limits), "lm_fast" the "lm" loop on reference_impl.fast.floating_base
+(every link's FK by the compiled numba kernels; not offered without numba, and
+unavailable_methods says why). The loop stops on the same per-task tolerances as the judge.
 """
 
 from __future__ import annotations
@@ -10,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from reference_impl import load_robot
+from reference_impl.fast import FastPathUnavailable, compile_layout
+from reference_impl.fast.floating_base import FastFloatingBase
 from reference_impl.floating_base import FloatingBase, pose_matrix
 from reference_impl.ik_limits import InteriorLimits
 from reference_impl.com import center_of_mass, com_jacobian
@@ -17,7 +21,7 @@ from reference_impl.wholebody_ik import WholeBodyTarget, solve_wholebody
 
 from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState
 
-LIMITS = {"lm": None, "lm_interior": InteriorLimits()}
+LIMITS = {"lm": None, "lm_interior": InteriorLimits(), "lm_fast": None}
 
 
 class ReferenceWholeBody(WholeBodyAdapter):
@@ -29,19 +33,27 @@ class ReferenceWholeBody(WholeBodyAdapter):
     def __init__(self, spec):
         super().__init__(spec)
         self.body = FloatingBase(load_robot(spec.urdf))
+        self.unavailable_methods = {}
+        try:
+            self.fast = FastFloatingBase(compile_layout(load_robot(spec.urdf)), fk="numba")
+        except FastPathUnavailable as exc:
+            self.fast, self.unavailable_methods["lm_fast"] = None, f"not run: {exc}"
+        self.methods = tuple(m for m in LIMITS if m not in self.unavailable_methods)
 
     def _place(self, state: WholeBodyState) -> None:
         self.body.forward_kinematics(state.q, state.base[:3, 3], state.base[:3, :3])
 
     def solve(self, problem, start, settings, method):
-        self._place(start)
+        body = self.fast if method == "lm_fast" else self.body
+        body.forward_kinematics(start.q, start.base[:3, 3], start.base[:3, :3])
         target = WholeBodyTarget(soles=problem.soles, com=problem.com, com_axes=problem.com_axes,
                                  body_rotation=problem.body_rotation)
-        result = solve_wholebody(self.body, target, problem.moving, max_iter=settings.max_iter,
+        result = solve_wholebody(body, target, problem.moving, max_iter=settings.max_iter,
                                  position_tol=settings.position_tol, rotation_tol=settings.rotation_tol,
                                  limits=LIMITS[method])
         state = WholeBodyState(pose_matrix(result.p, result.R), result.q)
-        used = "W = lm_weights per sole, w̄ = κ w_p l²" + (", InteriorLimits()" if LIMITS[method] else "")
+        used = ("W = lm_weights per sole, w̄ = κ w_p l²" + (", InteriorLimits()" if LIMITS[method] else "")
+                + (", numba FK of every link" if method == "lm_fast" else ""))
         return WholeBodyOutcome(state, result.success, result.iterations, result.message, used)
 
     def fk(self, state, frames):

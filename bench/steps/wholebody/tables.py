@@ -47,8 +47,8 @@ def summarize(runs, version_of) -> list[dict]:
     return rows
 
 
-def status_rows(library, version, robot, workloads, status) -> list[dict]:
-    return [summary_row(library=library, library_version=version, robot=robot, operation=OPERATION,
+def status_rows(library, version, robot, workloads, status, method: str = "") -> list[dict]:
+    return [summary_row(library=library, library_version=version, robot=robot, operation=OPERATION, method=method,
                         workload=w, metric="success_rate", value=np.nan, unit="%", status=status) for w in workloads]
 
 
