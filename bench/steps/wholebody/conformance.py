@@ -50,6 +50,10 @@ def conformance_rows(adapter, reference, spec, states, version: str) -> list[dic
         except NotSupported as exc:
             rows.append(summary_row(value=np.nan, status=f"not supported: {exc}", **kwargs))
             continue
+        except Exception as exc:  # noqa: BLE001 - a library that fails here gets a row, the step goes on
+            message = " ".join(f"{type(exc).__name__}: {exc}".split())[:200]
+            rows.append(summary_row(value=np.nan, status=f"error: {message}", **kwargs))
+            continue
         rows.append(summary_row(value=diff, note=f"{'within' if diff <= TOLERANCE else 'ABOVE'} {TOLERANCE:g} "
                                                  f"({len(states)} states)", **kwargs))
     return rows
