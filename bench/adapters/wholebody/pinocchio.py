@@ -94,7 +94,7 @@ class PinocchioWholeBody(WholeBodyAdapter):
         pin.updateFramePlacements(model, data)
         errors, rows, residuals = [], [], {}
         for link, fid in soles.items():
-            oMf, oMdes = data.oMf[fid], problem_sole(pin, problem, link)
+            oMf, oMdes = data.oMf[fid], pin.SE3(problem.soles[link])
             iMd = oMf.actInv(oMdes)
             errors.append(pin.log6(iMd).vector)
             rows.append(-pin.Jlog6(iMd.inverse()) @ pin.getFrameJacobian(model, data, fid, pin.ReferenceFrame.LOCAL))
@@ -136,7 +136,3 @@ class PinocchioWholeBody(WholeBodyAdapter):
             steps += 1
         return WholeBodyOutcome(self.to_state(q), success, steps, message,
                                 f"stacked CLIK (ours), damping {DAMPING:g}, dt 1, limits not enforced")
-
-
-def problem_sole(pin, problem, link):
-    return pin.SE3(problem.soles[link])
