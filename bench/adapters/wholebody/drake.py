@@ -19,7 +19,6 @@ floating joint), so the base's columns are permuted into ours, [v_B; ω_B].
 
 from __future__ import annotations
 
-
 import numpy as np
 
 from .._common import JointMap, reference_joint_names, require
