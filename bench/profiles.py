@@ -39,7 +39,7 @@ class Profile:
     wholebody_loop_ticks: int  # wholebody: ticks of sway and of squat
     wholebody_walk_steps: int  # wholebody: footsteps of the walking pattern
     wholebody_conformance_states: int  # wholebody: random floating-base states compared with the reference
-    wholebody_reference_interior: bool  # wholebody: also the reference LM with InteriorLimits (slower)
+    wholebody_reference_methods: tuple[str, ...]  # wholebody: the reference's methods (lm, lm_fast, lm_interior)
     ik_runs_file: str = "ik_runs.csv"
 
     def ik_sizes(self) -> dict[str, int]:

@@ -99,9 +99,13 @@ def measure_robot(ctx: RunContext, spec, static, tick) -> tuple[list[dict], list
             continue
         if adapter.conformance and name != "reference":
             rows += conformance_rows(adapter, reference, spec, states, version(name))
-        for method, why in getattr(adapter, "unavailable_methods", {}).items():
-            rows += status_rows(name, version(name), spec.name, [w for w, _, _ in workloads], why, method)
-        methods = [m for m in adapter.methods if ctx.profile.wholebody_reference_interior or m != "lm_interior"]
+        methods = list(adapter.methods)
+        if name == "reference":  # the profile picks the reference's methods; "lm" if none of them can run
+            listed = ctx.profile.wholebody_reference_methods
+            for method, why in adapter.unavailable_methods.items():
+                if method in listed:
+                    rows += status_rows(name, version(name), spec.name, [w for w, _, _ in workloads], why, method)
+            methods = [m for m in methods if m in listed] or ["lm"]
         for method in methods:
             for workload_name, workload, why in workloads:
                 if workload is None:
