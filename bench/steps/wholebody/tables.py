@@ -41,9 +41,10 @@ def summarize(runs, version_of) -> list[dict]:
                                         operation=OPERATION, method=method, workload=workload, metric=metric,
                                         value=np.nan, unit=unit, status="error: no finite result"))
         row("limit_violations", float(group["limit_violations"].fillna(0).sum()), "count")
-        failures = group.loc[~success, "failure"].value_counts()
-        row("failures", float((~success).sum()), "count",
-            "; ".join(f"{name} ×{n}" for name, n in failures.items())[:300])
+        failed = group.loc[~success]
+        kinds = "; ".join(f"{name} ×{n}" for name, n in failed["failure"].value_counts().items())
+        said = f"; the library said: {failed['message'].iloc[0]}" if len(failed) and failed["message"].iloc[0] else ""
+        row("failures", float(len(failed)), "count", (kinds + said)[:300])
     return rows
 
 
