@@ -66,6 +66,8 @@ TRACKED_DISTRIBUTIONS = (
     "mink",
     "mujoco",
     "roboticstoolbox-python",
+    "pytracik",
+    "pybullet",
     "example-robot-data",
     "pytest-benchmark",
     "matplotlib",

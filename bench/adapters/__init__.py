@@ -25,7 +25,9 @@ from .pytorch_kinematics_adapter import PytorchKinematicsAdapter, PytorchKinemat
 from .reference import ReferenceAdapter
 from .reference_batched import ReferenceBatchedAdapter
 from .reference_fast import ReferenceFastNumbaAdapter, ReferenceFastNumpyAdapter
+from .pybullet_adapter import PybulletAdapter
 from .roboticstoolbox_adapter import RoboticsToolboxAdapter
+from .trac_ik_adapter import TracIkAdapter
 
 ADAPTERS: dict[str, type[Adapter]] = {
     "reference": ReferenceAdapter,
@@ -39,6 +41,8 @@ ADAPTERS: dict[str, type[Adapter]] = {
     "pink": PinkAdapter,
     "mink": MinkAdapter,
     "roboticstoolbox": RoboticsToolboxAdapter,
+    "trac_ik": TracIkAdapter,
+    "pybullet": PybulletAdapter,
 }
 
 

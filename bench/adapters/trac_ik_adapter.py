@@ -1,0 +1,212 @@
+"""TRAC-IK (`pytracik`, module `trac_ik`: TRAC-IK's C++ on KDL and NLopt) behind the suite's interface.
+
+Library conventions handled here:
+  * Model: TracIK(base_link, tip_link, urdf_path, timeout, epsilon, solver_type) builds one
+    KDL chain from the base link to one tip link of the URDF. The adapter gives it a copy of
+    the suite's clean, mesh-free URDF (spec.urdf) with a massless dummy root link
+    (DUMMY_ROOT, fixed joint at the identity) above the base link: KDL's treeFromUrdf
+    otherwise prints "The root link ... has an inertia specified in the URDF, but KDL does
+    not support a root link with an inertia" for the OP3's body_link and the textbook
+    biped's BODY. That warning is about dynamics only (KDL drops the root's inertia): FK of
+    every link agrees with the reference to 4.4e-16 either way (tests/test_adapters_trac_ik.py
+    checks both), so the dummy root only silences it. The chain still starts at the base
+    link, so world = the base link's frame. Whatever KDL prints while a chain is built
+    ("NLOpt_IK can only be run for chains of length 2 or more" for a chain of fewer than
+    two joints) is captured from fd 1 (load_messages), never shown on the progress lines.
+  * Frames: any link of the URDF; an unknown name is checked here (KDL prints "Couldn't
+    find chain" and builds an empty chain instead of failing).
+  * Joints: a chain's joints are the URDF's movable joints from the base link to the tip, in
+    that order (the bindings expose no names: the route is read from the URDF and checked
+    against the chain's dof); they are matched by name into the reference order, and joints
+    off the chain stay at q0. The chain's joint limits are set from the reference limits
+    (float64): the URDF parser behind KDL stores them rounded to float32 (±3.14159274 for
+    ±π), up to 9e-8 rad outside the URDF's own limits.
+  * FK: TracIK.fk(q) (KDL's ChainFkSolverPos) -> (position, rotation), one chain per frame.
+  * Jacobian: not offered: the bindings expose no KDL Jacobian solver (dir(TracIK) is dof,
+    fk, ik, joint_limits), capabilities.jacobian=False. Mass / COM: not offered either.
+  * IK: TracIK.ik(position, rotation, seed) -> joint angles or None. The solve type is the
+    method: "speed" (Speed, its default: return the first solution), "distance" (the
+    solution nearest the seed found within the timeout), "manip1" / "manip2" (the most
+    manipulable, two measures), each with timeout = the protocol's time limit
+    (IKSettings.time_limit), plus "speed_timeout5ms" (Speed with the library's documented
+    5 ms default timeout). TRAC-IK runs KDL's Newton solver and an NLopt SQP solver
+    concurrently, each restarting from random seeds inside the joint limits until one
+    succeeds or the timeout elapses: these internal random restarts (unseeded) are part of
+    its method, not added by the suite. It has no iteration limit (max_iter is unused) and
+    reports no iteration count (iterations = -1). On failure it returns nothing: the
+    outcome's q is then q0, library_success False.
+  * Tolerance: epsilon bounds each component of the twist between the reached and the
+    target pose (three position components in m, three rotation-vector components in rad),
+    not a norm. The suite asks ‖e_p‖ ≤ position_tol and ‖e_r‖ ≤ rotation_tol; the adapter
+    sets epsilon = min(position_tol, rotation_tol) / √3, which guarantees both (a vector
+    whose components are each ≤ ε has norm ≤ √3 ε). TRAC-IK's documented 1e-5 default is
+    the protocol's default tolerance itself, i.e. a looser rule than the suite's judge.
+  * Position-only legs (fewer than 6 joints): TRAC-IK solves 6-D poses; the C++ library
+    frees twist components with its Cartesian bounds, but pytracik 0.0.3 does not bind
+    them, so IK is not supported for such a robot (ik_methods empty, ik_unsupported says why).
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ._common import (as_configuration, as_pose, check_method, frame_list, import_reason, reference_joint_limits,
+                      reference_joint_names, require, unknown_frame)
+from ._quiet import captured_output
+from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
+
+DUMMY_ROOT = "trac_ik_massless_root"
+MOVABLE_TYPES = ("revolute", "continuous", "prismatic")
+DOCUMENTED_TIMEOUT = 0.005  # s, TracIK's default
+# method -> (solver_type, timeout: None = the protocol's time limit, label)
+IK_VARIANTS = {
+    "speed": ("Speed", None, "solve type Speed (library default)"),
+    "distance": ("Distance", None, "solve type Distance"),
+    "manip1": ("Manip1", None, "solve type Manip1"),
+    "manip2": ("Manip2", None, "solve type Manip2"),
+    "speed_timeout5ms": ("Speed", DOCUMENTED_TIMEOUT, "solve type Speed, the documented 5 ms default timeout"),
+}
+
+
+def library_epsilon(settings: IKSettings) -> float:
+    """epsilon bounding each twist component so that both norms meet the tolerances (docstring)."""
+    return min(settings.position_tol, settings.rotation_tol) / math.sqrt(3.0)
+
+
+def with_massless_root(urdf_text: str, base_link: str) -> str:
+    """URDF text with a link DUMMY_ROOT (no inertia) fixed above base_link at the identity."""
+    root = ET.fromstring(urdf_text)
+    ET.SubElement(root, "link", name=DUMMY_ROOT)
+    joint = ET.SubElement(root, "joint", name=f"{DUMMY_ROOT}_joint", type="fixed")
+    ET.SubElement(joint, "parent", link=DUMMY_ROOT)
+    ET.SubElement(joint, "child", link=base_link)
+    ET.SubElement(joint, "origin", xyz="0 0 0", rpy="0 0 0")
+    return ET.tostring(root, encoding="unicode")
+
+
+def movable_route(urdf_text: str, base_link: str, tip: str) -> list[str]:
+    """Names of the movable joints from base_link down to tip (KDL's chain order)."""
+    root = ET.fromstring(urdf_text)
+    parent_joint = {}
+    for joint in root.iter("joint"):
+        child = joint.find("child")
+        if child is not None:
+            parent_joint[child.get("link")] = joint
+    route, link = [], tip
+    while link != base_link:
+        joint = parent_joint.get(link)
+        if joint is None:
+            raise ValueError(f"link {tip!r} is not below the base link {base_link!r}")
+        if joint.get("type") in MOVABLE_TYPES:
+            route.append(joint.get("name"))
+        link = joint.find("parent").get("link")
+    return route[::-1]
+
+
+class TracIkAdapter(Adapter):
+    name = "trac_ik"
+    library = "pytracik"
+    capabilities = Capabilities(fk=True, jacobian=False, batched=False, mass=False, ik_joint_limits=True)
+    ik_methods = tuple(IK_VARIANTS)
+
+    @classmethod
+    def unavailable_reason(cls) -> str:
+        return import_reason("trac_ik", "pytracik")
+
+    def __init__(self, spec, massless_root: bool = True):
+        super().__init__(spec)
+        self.trac_ik = require("trac_ik", "pytracik")
+        self.joint_names = reference_joint_names(spec)
+        self.joint_limits = reference_joint_limits(spec)
+        self.massless_root = massless_root
+        self._urdf_text = Path(spec.urdf).read_text()
+        self._links = {link.get("name") for link in ET.fromstring(self._urdf_text).iter("link")}
+        text = with_massless_root(self._urdf_text, spec.base_link) if massless_root else self._urdf_text
+        self._tmp = tempfile.TemporaryDirectory(prefix="trac_ik_")
+        self.urdf = Path(self._tmp.name) / Path(spec.urdf).name
+        self.urdf.write_text(text)
+        self.load_messages: list[str] = []
+        self._chains: dict[tuple, tuple] = {}
+        if not all(spec.full_pose(side) for side in spec.feet):
+            self.ik_methods = ()
+            self.ik_unsupported = ("not supported: TRAC-IK solves 6-D poses and pytracik 0.0.3 does not bind its "
+                                   "Cartesian bounds; this robot's legs take positions")
+
+    def close(self) -> None:
+        self._tmp.cleanup()
+
+    def chain(self, frame, solver_type: str = "Speed", timeout: float = DOCUMENTED_TIMEOUT,
+              epsilon: float = 1e-5) -> tuple:
+        """(TracIK, route joint names, their reference indices) from the base link to frame."""
+        if not isinstance(frame, str) or frame not in self._links:
+            raise unknown_frame(self.name, frame, self.spec.name)
+        key = (frame, solver_type, float(timeout), float(epsilon))
+        if key not in self._chains:
+            route = movable_route(self._urdf_text, self.spec.base_link, frame)
+            index = np.array([self.joint_names.index(j) for j in route], dtype=int)
+            with captured_output() as printed:  # setting the limits rebuilds its solvers: they print again
+                solver = self.trac_ik.TracIK(self.spec.base_link, frame, str(self.urdf), timeout=timeout,
+                                             epsilon=epsilon, solver_type=solver_type)
+                if solver.dof != len(route):
+                    raise RuntimeError(f"{self.name}: KDL's chain to {frame!r} has {solver.dof} joints, the "
+                                       f"URDF route {len(route)} ({route})")
+                if route:
+                    lower, upper = self.joint_limits
+                    solver.joint_limits = (lower[index], upper[index])
+            self.load_messages.extend(printed)
+            self._chains[key] = (solver, route, index)
+        return self._chains[key]
+
+    # -- kinematics ---------------------------------------------------------------------
+    def fk(self, q, frames: Sequence[str]) -> np.ndarray:
+        q = as_configuration(q, len(self.joint_names))
+        poses = []
+        for frame in frame_list(frames):
+            solver, _, index = self.chain(frame)
+            position, rotation = solver.fk(np.ascontiguousarray(q[index]))
+            T = np.eye(4)
+            T[:3, :3], T[:3, 3] = rotation, position
+            poses.append(T)
+        return np.stack(poses)
+
+    def jacobian(self, q, frame: str) -> np.ndarray:
+        raise NotSupported(f"{self.name}: pytracik exposes no Jacobian (KDL's ChainJntToJacSolver is not bound)")
+
+    # -- IK: TRAC-IK's solve types ----------------------------------------------------------
+    def ik(self, target, frame: str, q0, settings: IKSettings, method: str = "speed") -> IKOutcome:
+        check_method(self, method)
+        if not settings.orientation:
+            raise NotSupported(f"{self.name}: position-only targets are not supported ({self.ik_unsupported})")
+        solver_type, timeout, label = IK_VARIANTS[method]
+        timeout = settings.time_limit if timeout is None else timeout
+        epsilon = library_epsilon(settings)
+        solver, route, index = self.chain(frame, solver_type, timeout, epsilon)
+        target = as_pose(target)
+        q0 = as_configuration(q0, len(self.joint_names))
+        if not route:
+            raise NotSupported(f"{self.name}: frame {frame!r} has no joints to solve for")
+        solution = solver.ik(np.ascontiguousarray(target[:3, 3]), np.ascontiguousarray(target[:3, :3]),
+                             np.ascontiguousarray(q0[index]))
+        q = q0.copy()
+        if solution is not None:
+            q[index] = np.asarray(solution, dtype=float)
+        timeout_text = (f"timeout {timeout:g} s (the protocol's time limit)" if IK_VARIANTS[method][1] is None
+                        else f"timeout {timeout:g} s (library default)")
+        return IKOutcome(
+            q=q,
+            library_success=solution is not None,
+            iterations=-1,
+            message=("solved (iterations not reported)" if solution is not None
+                     else f"no solution within the {timeout:g} s timeout: q left at q0"),
+            settings_used=(
+                f"TracIK {label}, {timeout_text}, epsilon {epsilon:.3g} on each twist component "
+                f"(min({settings.position_tol:g} m, {settings.rotation_tol:g} rad)/sqrt 3), internal random "
+                f"restarts (KDL Newton + NLopt SQP, unseeded), reference joint limits, max_iter unused, "
+                f"{'massless dummy root above the base link' if self.massless_root else 'URDF root as is'}"),
+        )
