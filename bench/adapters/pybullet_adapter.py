@@ -16,14 +16,13 @@ Library conventions handled here:
     expressed in that frame (world = the base link's frame).
   * FK: resetJointState of every movable joint, then getLinkState(body, link,
     computeForwardKinematics=True). Its link-frame items (4: worldLinkFramePosition, 5:
-    worldLinkFrameOrientation) come out in float32 precision (measured up to 3e-8 m and
-    3e-7 in rotation entries against the float64 reference on OP3 and the textbook biped),
-    while the COM items (0, 1) and the local inertial frame (2, 3) are double: the adapter
-    composes T_link = T_com · T_inertial⁻¹, which agrees with the reference to 1e-15.
+    worldLinkFrameOrientation) come out in float32 precision (known_issues.toml says how
+    far off), while the COM items (0, 1) and the local inertial frame (2, 3) are double:
+    the adapter composes T_link = T_com · T_inertial⁻¹, double precision throughout.
     Rotations through getMatrixFromQuaternion.
   * Jacobian: calculateJacobian(body, link, localPosition=[0, 0, 0], q, dq=0, ddq=0) with
     every movable joint's q (its docs: the point "in link local coordinates around its
-    center of mass"; measured: localPosition 0 gives the link frame's origin, as bullet3
+    center of mass"; checked against the reference: localPosition 0 gives the link frame's origin, as bullet3
     issue 4668 found). Rows (linear; angular) in PyBullet's world axes about that point,
     rotated into the base frame's axes: the suite's convention.
   * Mass / COM: not offered (capabilities.mass=False): a link without <inertial> gets

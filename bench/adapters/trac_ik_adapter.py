@@ -8,8 +8,8 @@ Library conventions handled here:
     otherwise prints "The root link ... has an inertia specified in the URDF, but KDL does
     not support a root link with an inertia" for the OP3's body_link and the textbook
     biped's BODY. That warning is about dynamics only (KDL drops the root's inertia): FK of
-    every link agrees with the reference to 4.4e-16 either way (tests/test_adapters_trac_ik.py
-    checks both), so the dummy root only silences it. The chain still starts at the base
+    every link agrees with the reference to double rounding either way
+    (tests/test_adapters_trac_ik.py checks both), so the dummy root only silences it. The chain still starts at the base
     link, so world = the base link's frame. Whatever KDL prints while a chain is built
     ("NLOpt_IK can only be run for chains of length 2 or more" for a chain of fewer than
     two joints) is captured from fd 1 (load_messages), never shown on the progress lines.
@@ -20,7 +20,7 @@ Library conventions handled here:
     against the chain's dof); they are matched by name into the reference order, and joints
     off the chain stay at q0. The chain's joint limits are set from the reference limits
     (float64): the URDF parser behind KDL stores them rounded to float32 (±3.14159274 for
-    ±π), up to 9e-8 rad outside the URDF's own limits.
+    ±π), slightly outside the URDF's own limits.
   * FK: TracIK.fk(q) (KDL's ChainFkSolverPos) -> (position, rotation), one chain per frame.
   * Jacobian: not offered: the bindings expose no KDL Jacobian solver (dir(TracIK) is dof,
     fk, ik, joint_limits), capabilities.jacobian=False. Mass / COM: not offered either.
