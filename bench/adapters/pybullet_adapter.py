@@ -58,7 +58,7 @@ from ._quiet import captured_output
 from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
 
 BASE_INDEX = -1
-IK_METHODS = ("single_call", "accurate_loop", "nullspace")
+IK_METHODS = ("accurate_loop", "single_call", "nullspace")  # the first is the one a caller gets by default
 
 
 def _import_pybullet():
