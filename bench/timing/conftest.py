@@ -137,7 +137,12 @@ def timed(benchmark):
     """timed(fn, **info): benchmark fn with calibrated pedantic rounds; info → extra_info."""
 
     def run(fn, **info):
-        call = _estimate_call_time(fn)
+        from bench.adapters import NotSupported
+
+        try:
+            call = _estimate_call_time(fn)
+        except NotSupported as exc:  # an operation the library lacks (TRAC-IK's Jacobian): a skip with why
+            pytest.skip(f"not supported: {exc}")
         iterations = max(1, math.ceil(CONFIG.min_round_s / call))
         round_time = call * iterations
         rounds = int(min(max(CONFIG.budget_s // round_time, CONFIG.min_rounds), CONFIG.max_rounds))
