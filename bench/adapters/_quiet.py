@@ -9,7 +9,10 @@ C/C++ (printf, std::cout, std::cerr), which redirecting sys.stdout cannot catch.
 redirects the descriptors themselves to one temporary file for the block, flushing
 Python's and C's buffers on both sides, and hands back what was written (its non-empty
 lines) so that an adapter keeps it rather than loses it. What a library prints outside the
-block (PyBullet's build-time banner comes at interpreter exit) is not caught.
+block (PyBullet's build-time banner comes at interpreter exit) is not caught. The
+descriptors are the process's: while a block runs (a library loading, milliseconds), what
+another thread prints lands in the same list. Blocks are serialised by a lock, so that two
+threads (an IK worker and its replacement) cannot interleave the redirections.
 """
 
 from __future__ import annotations
@@ -18,11 +21,13 @@ import ctypes
 import os
 import sys
 import tempfile
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 
 _LIBC = ctypes.CDLL(None)
 STDOUT, STDERR = 1, 2
+_LOCK = threading.RLock()  # reentrant: a nested block in one thread redirects again and restores in order
 
 
 def _flush_all() -> None:
@@ -35,9 +40,9 @@ def _flush_all() -> None:
 def captured_output(fds: tuple[int, ...] = (STDOUT, STDERR)) -> Iterator[list[str]]:
     """Redirect fds to a temporary file for the block; the yielded list gets its lines."""
     printed: list[str] = []
-    _flush_all()
-    saved = {fd: os.dup(fd) for fd in fds}
-    with tempfile.TemporaryFile(mode="w+b") as sink:
+    with _LOCK, tempfile.TemporaryFile(mode="w+b") as sink:
+        _flush_all()
+        saved = {fd: os.dup(fd) for fd in fds}
         for fd in fds:
             os.dup2(sink.fileno(), fd)
         try:
