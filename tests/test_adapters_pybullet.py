@@ -87,7 +87,7 @@ def test_world_is_the_base_link_frame_not_its_com(tmp_path):
     com, _ = op3.p.getBasePositionAndOrientation(op3.body, physicsClientId=op3.client)
     assert np.linalg.norm(com) > 1e-2
     assert np.abs(op3.fk(np.zeros(len(op3.joint_names)), ["body_link"])[0] - np.eye(4)).max() == 0.0
-    spec = resolve_robot(write(tmp_path, "offset_com", biped(SIX)))  # every link's COM 5 cm below its origin
+    spec = resolve_robot(write(tmp_path, "offset_com_pybullet", biped(SIX)))  # every link's COM 5 cm below its origin
     adapter, ref = get(spec), make_adapter("reference", spec)
     links = load_robot(str(spec.urdf)).link_names
     q = random_configurations(spec, 1, seed=3)[0]
@@ -157,7 +157,7 @@ def test_position_only_ik_on_a_three_joint_leg(tmp_path):
     from robots import resolve_robot
     from urdf_builder import THREE, biped, write
 
-    spec = resolve_robot(write(tmp_path, "pointfoot", biped(THREE)))
+    spec = resolve_robot(write(tmp_path, "pointfoot_pybullet", biped(THREE)))
     ref, adapter = make_adapter("reference", spec), get(spec)
     q0 = np.array([spec.nominal_posture.get(j, 0.0) for j in ref.joint_names])
     goal = q0 + np.random.default_rng(7).uniform(-0.2, 0.2, len(q0))

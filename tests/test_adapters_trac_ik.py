@@ -166,7 +166,7 @@ def test_position_only_legs_have_no_ik(tmp_path):
     from robots import resolve_robot
     from urdf_builder import THREE, biped, write
 
-    spec = resolve_robot(write(tmp_path, "pointfoot", biped(THREE)))
+    spec = resolve_robot(write(tmp_path, "pointfoot_trac_ik", biped(THREE)))
     adapter = get(spec)
     assert adapter.ik_methods == () and "6-D poses" in adapter.ik_unsupported
     q = np.zeros(len(adapter.joint_names))

@@ -25,9 +25,10 @@ Library conventions handled here:
   * Jacobian: not offered: the bindings expose no KDL Jacobian solver (dir(TracIK) is dof,
     fk, ik, joint_limits), capabilities.jacobian=False. Mass / COM: not offered either.
   * IK: TracIK.ik(position, rotation, seed) -> joint angles or None. The solve type is the
-    method: "speed" (Speed, its default: return the first solution), "distance" (the
-    solution nearest the seed found within the timeout), "manip1" / "manip2" (the most
-    manipulable, two measures), each with timeout = the protocol's time limit
+    method: "speed" (Speed, its default: return the first solution), "distance" (search
+    until the timeout, return the solution nearest the seed), "manip1" / "manip2" (search
+    until the timeout, return the one of largest sqrt(det(J Jᵀ)) / smallest condition
+    number of J), each with timeout = the protocol's time limit
     (IKSettings.time_limit), plus "speed_timeout5ms" (Speed with the library's documented
     5 ms default timeout). TRAC-IK runs KDL's Newton solver and an NLopt SQP solver
     concurrently, each restarting from random seeds inside the joint limits until one
