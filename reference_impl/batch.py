@@ -13,24 +13,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .checks import as_joint_batch
 from .rotation import rotation_angle
-
-
-def _joint_arrays(robot, Q) -> np.ndarray:
-    """Q as a finite float array of shape (N, dof); ValueError naming the problem."""
-    try:
-        Q = np.asarray(Q, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError("Q must be an array of joint angles of shape (N, dof)") from None
-    if Q.ndim != 2 or Q.shape[1] != robot.dof:
-        raise ValueError(
-            f"Q must have shape (N, {robot.dof}) (joint_names order), got shape {Q.shape}"
-        )
-    bad = ~np.isfinite(Q)
-    if bad.any():
-        row, col = np.argwhere(bad)[0]
-        raise ValueError(f"Q[{row}] joint '{robot.joint_names[col]}' is not finite: {Q[row, col]}")
-    return Q
 
 
 def rodrigues_batch(a: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -65,7 +49,7 @@ def _positions_rotations(robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def forward_kinematics_batch(robot, Q) -> np.ndarray:
     """4×4 poses of every link for each row of Q: (N, dof) → (N, len(link_names), 4, 4)."""
-    p, R = _positions_rotations(robot, _joint_arrays(robot, Q))
+    p, R = _positions_rotations(robot, as_joint_batch(robot, Q))
     T = np.zeros(p.shape[:2] + (4, 4))
     T[..., :3, :3] = R
     T[..., :3, 3] = p
@@ -80,7 +64,7 @@ def jacobian_batch(robot, Q, link: str) -> np.ndarray:
         revolute:  [a_j^w × (p − p_j); a_j^w]
         prismatic: [a_j^w; 0]
     """
-    Q = _joint_arrays(robot, Q)
+    Q = as_joint_batch(robot, Q)
     target = robot.link_index(link)
     route = [j for j in robot.route(link) if robot.links[j].is_movable]
     p, R = _positions_rotations(robot, Q)

@@ -34,21 +34,21 @@ current; joints off the route keep their values (unless q0 set them).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Mapping
+from collections.abc import Callable
 
 import numpy as np
 
+from . import checks
+from .checks import as_pose, start_vector
+from .geometry import typical_link_length
 from .ik_result import IKResult
 from .rotation import rotation_angle, rotation_log
 
-ROTATION_TOL = 1e-9  # a target rotation must satisfy ‖RᵀR − I‖∞ and |det R − 1| below this
-
-# Kajita's Levenberg-Marquardt constants (Introduction to Humanoid Robotics, ch. 2)
+# Kajita's Levenberg-Marquardt weights (Introduction to Humanoid Robotics, ch. 2)
 # for his biped whose typical link (thigh, shank) is 0.3 m long.
 KAJITA_LINK = 0.3
 KAJITA_W_POS = 1.0 / 0.3
 KAJITA_W_ANG = 1.0 / (2.0 * np.pi)
-KAJITA_W_BAR = 0.002
 LM_KAPPA = 1e-6  # w̄ relative to the weighted position curvature w_pos·l², see lm_weights
 
 
@@ -136,23 +136,19 @@ def solve_ik(robot, link: str, target, method: str = "newton", q0=None,
     if not robot.route_joints(link):
         raise ValueError(f"link '{link}' has no movable joint between it and the root")
     options = _method_options(robot, link, method, method_options)
-    if not isinstance(max_iter, (int, np.integer)) or max_iter < 0:
-        raise ValueError(f"max_iter must be a non-negative integer, got {max_iter!r}")
-    if not tol > 0:
-        raise ValueError(f"tol must be positive, got {tol!r}")
-    _check_limits_policy(limits, method)
+    max_iter, tol = checks.loop_settings(max_iter, tol)
+    checks.limits_policy(limits, method)
     if limits is not None and not orientation:
         raise ValueError(f"{type(limits).__name__}: position-only targets are not supported by limits policies")
     robot.set_joint_angles(start_vector(robot, link, q0))
     if limits is not None:
-        return limits.solve(robot, link, target, max_iter=int(max_iter), tol=tol, wrap_angles=wrap_angles,
-                            **options)
+        return limits.solve(robot, link, target, max_iter=max_iter, tol=tol, wrap_angles=wrap_angles, **options)
     step = METHODS[method]
     rows = slice(None) if orientation else slice(0, 3)
     if method == "lm" and not orientation:
         options["W_E"] = options["W_E"][rows, rows]
     iterations, converged, message = iterate(
-        robot, link, target, lambda J, err, q, iteration: step(J, err, **options), int(max_iter), tol,
+        robot, link, target, lambda J, err, q, iteration: step(J, err, **options), max_iter, tol,
         step.__name__, rows)
     return make_result(robot, link, target, method, iterations, converged, message, wrap_angles)
 
@@ -236,41 +232,14 @@ def wrap_revolute(robot, q: np.ndarray) -> np.ndarray:
     return q
 
 
-# -- geometry-scaled defaults ----------------------------------------------------------
-def typical_link_length(robot, link: str) -> float:
-    """l: the longest joint offset |b_j| on the route to link (the OP3 thigh, 0.11015 m;
-    Kajita's biped: 0.3 m, so his constants are reproduced on his robot)."""
-    lengths = [np.linalg.norm(robot.links[j].b) for j in robot.route(link)]
-    return float(max(lengths, default=0.0)) or 1.0  # 1 m if every offset is zero
-
-
+# -- defaults scaled to the robot (derivation: docs/lecture.md, "LM weights") -------------
 def lm_weights(robot, link: str) -> tuple[np.ndarray, float]:
-    """Default W_E and w̄ for the robot at hand, from its typical link length l.
+    """Default W_E and w̄ for the robot at hand, from its typical link length l:
 
-    W_E: Kajita's weights for links of l₀ = 0.3 m, diag(1/0.3 ×3, 1/(2π) ×3), carried
-    over by similarity. Scaling a robot by s = l/l₀ scales position errors and the
-    Jacobian's v rows by s, so the LM iterates stay the same if the position weight
-    scales by 1/s². Multiplying W_E and w̄ by one common factor changes no iterate
-    (E scales along), so we write the same weighting as
+        s   = l / 0.3,   l = geometry.typical_link_length(robot, link)
+        W_E = diag(1/0.3 ×3,  s²/(2π) ×3)          Kajita's weights when l = 0.3 m
+        w̄   = κ · (1/0.3) · l²,  κ = LM_KAPPA
 
-        s   = l / 0.3,   l = typical_link_length (the longest link on the route)
-        W_E = diag(1/0.3 ×3,  s²/(2π) ×3)
-
-    (for l = 0.3 exactly Kajita's). An error of one link length then counts against
-    one radian as it does on Kajita's robot.
-
-    w̄ = κ · w_pos · l², κ = 1e-6. w_pos·l² is the size of the position block of
-    JᵀW_E J (a typical link length squared, weighted), so w̄ scales with l². κ is
-    set by two bounds:
-      * rate: near the target E → 0 and the error along a direction of weighted
-        singular value σ shrinks by w̄/(σ² + w̄) per step, at most ½ unless
-        σ < √κ·√w_pos·l, a thousandth of a typical singular value (a target that
-        close to a singular posture); tol = 1e-10 in 100 iterations needs w̄ this small;
-      * conditioning: at a singular target cond(H) ≈ σ_max²/w̄, about 1/κ = 1e6,
-        so solving with H still leaves ~10 of float64's 16 digits.
-    Kajita's w̄ = 0.002 is κ ≈ 0.067: enough for his stopping rule E < 1e-12
-    (‖e‖ ≈ 1e-6), but by the rate bound it slows every direction with σ below
-    √0.067 ≈ a quarter of a typical singular value, too much for 1e-10 in 100 steps.
     Override by keyword: solve_ik(..., method="lm", W_E=..., w_bar=...).
     """
     l = typical_link_length(robot, link)
@@ -305,98 +274,5 @@ def _method_options(robot, link: str, method: str, options: dict) -> dict:
         )
     merged = {**defaults, **options}
     if method == "lm":
-        merged["W_E"] = _weight_matrix(merged["W_E"])
+        merged["W_E"] = checks.weight_matrix(merged["W_E"])
     return merged
-
-
-def _weight_matrix(W_E) -> np.ndarray:
-    W = np.asarray(W_E, dtype=float)
-    if W.shape == (6,):
-        W = np.diag(W)
-    if W.shape != (6, 6) or not np.isfinite(W).all():
-        raise ValueError(f"W_E must be a finite 6×6 matrix or 6 diagonal weights, got {W_E!r}")
-    return W
-
-
-def _check_limits_policy(limits, method: str) -> None:
-    """ValueError unless limits is None or a policy object serving method (see solve_ik)."""
-    if limits is None:
-        return
-    if not callable(getattr(limits, "solve", None)) or not isinstance(getattr(limits, "method", None), str):
-        raise ValueError(
-            f"limits must be None (the lecture's check after the loop) or a limits policy object "
-            f"such as reference_impl.ik_limits.InteriorLimits(), got {limits!r}")
-    if limits.method != method:
-        raise ValueError(f"{type(limits).__name__} is a limits policy of method {limits.method!r}, "
-                         f"not of {method!r}")
-
-
-# -- input checks ------------------------------------------------------------------------
-def as_poses(targets, name: str = "targets") -> np.ndarray:
-    """targets as a float array (N, 4, 4) of proper rigid transforms, or ValueError.
-
-    Checked: shape, finiteness, bottom row (0, 0, 0, 1), RᵀR = I and det R = 1 to
-    ROTATION_TOL. The message names the first bad pose by its index.
-    """
-    try:
-        T = np.array(targets, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be 4×4 homogeneous matrices") from None
-    if T.ndim != 3 or T.shape[1:] != (4, 4):
-        raise ValueError(f"{name} must have shape (N, 4, 4), got shape {T.shape}")
-    R = T[:, :3, :3]
-    with np.errstate(invalid="ignore", over="ignore"):
-        orthonormal = np.abs(np.swapaxes(R, 1, 2) @ R - np.eye(3)).max(axis=(1, 2))
-        det_error = np.abs(np.linalg.det(R) - 1.0) if len(T) else np.zeros(0)
-    checks = (
-        (~np.isfinite(T).all(axis=(1, 2)), "has a non-finite entry (NaN or inf)"),
-        (np.abs(T[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > 0.0, "bottom row is not (0, 0, 0, 1)"),
-        (~(orthonormal <= ROTATION_TOL), f"rotation is not orthonormal (RᵀR ≠ I to {ROTATION_TOL:g})"),
-        (~(det_error <= ROTATION_TOL), "rotation has det ≠ +1 (a reflection)"),
-    )
-    for bad, what in checks:
-        if bad.any():
-            i = int(np.argmax(bad))
-            raise ValueError(f"{name}[{i}] {what}: {T[i].tolist()}")
-    return T
-
-
-def as_pose(target, name: str = "target") -> np.ndarray:
-    """target as a float 4×4 proper rigid transform, or ValueError naming the problem."""
-    try:
-        T = np.array(target, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a 4×4 homogeneous matrix") from None
-    if T.shape != (4, 4):
-        raise ValueError(f"{name} must be a 4×4 homogeneous matrix, got shape {T.shape}")
-    try:
-        return as_poses(T[None], name)[0]
-    except ValueError as exc:
-        raise ValueError(str(exc).replace(f"{name}[0]", name, 1)) from None
-
-
-def start_vector(robot, link: str, q0) -> np.ndarray:
-    """The full joint vector (joint_names order) to start from.
-
-    q0 may be None (the robot's current state), a dict {joint: angle} (others keep
-    their current values), a full array in joint_names order, or an array of
-    len(route_joints(link)) in route order (joints off the route keep their values).
-    """
-    if q0 is None:
-        return robot.joint_angles()
-    if isinstance(q0, Mapping):
-        return robot.joint_vector(q0)
-    route = robot.route_joints(link)
-    try:
-        values = np.asarray(q0, dtype=float)
-    except (TypeError, ValueError):
-        values = None
-    if values is None or values.ndim != 1 or len(values) not in (robot.dof, len(route)):
-        shape = "not numeric" if values is None else f"shape {values.shape}"
-        raise ValueError(
-            f"q0 has {shape}; expected {robot.dof} angles (joint_names order) or "
-            f"{len(route)} (route_joints('{link}') order), or a dict"
-        )
-    if len(values) == robot.dof:
-        return robot.joint_vector(values)
-    return robot.joint_vector(dict(zip(route, values)))

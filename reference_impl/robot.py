@@ -32,6 +32,7 @@ class Robot:
         self._fixed_joints = {
             link.joint_name for link in links if link.joint_name and not link.is_movable
         }
+        self._link_of_joint = {link.joint_name: link.name for link in links if link.joint_name}
         self._fk_current = False
 
     # -- lookup -----------------------------------------------------------------------
@@ -58,6 +59,13 @@ class Robot:
             raise ValueError(f"joint '{joint}' is fixed, not a movable joint")
         try:
             return self._joint_index[joint]
+        except (KeyError, TypeError):
+            raise ValueError(f"unknown joint '{joint}' in robot '{self.name}'") from None
+
+    def joint_link(self, joint: str) -> str:
+        """Name of the link whose parent-side joint is joint (movable or fixed)."""
+        try:
+            return self._link_of_joint[joint]
         except (KeyError, TypeError):
             raise ValueError(f"unknown joint '{joint}' in robot '{self.name}'") from None
 

@@ -26,6 +26,24 @@ def rodrigues(a: np.ndarray, q: float) -> np.ndarray:
     return np.eye(3) + a_hat * np.sin(q) + a_hat @ a_hat * (1.0 - np.cos(q))
 
 
+def rot_x(q: float) -> np.ndarray:
+    """Rx(q) = [[1, 0, 0], [0, cos q, −sin q], [0, sin q, cos q]]."""
+    c, s = np.cos(q), np.sin(q)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def rot_y(q: float) -> np.ndarray:
+    """Ry(q) = [[cos q, 0, sin q], [0, 1, 0], [−sin q, 0, cos q]]."""
+    c, s = np.cos(q), np.sin(q)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def rot_z(q: float) -> np.ndarray:
+    """Rz(q) = [[cos q, −sin q, 0], [sin q, cos q, 0], [0, 0, 1]]."""
+    c, s = np.cos(q), np.sin(q)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
 def rpy_to_matrix(rpy) -> np.ndarray:
     """URDF fixed-axis roll-pitch-yaw: R = Rz(yaw) · Ry(pitch) · Rx(roll)."""
     r, p, y = rpy
@@ -81,14 +99,3 @@ def rotation_angle(R_a: np.ndarray, R_b: np.ndarray):
                         R[..., 1, 0] - R[..., 0, 1]], -1) / 2.0
     angle = np.arctan2(np.linalg.norm(sin_vec, axis=-1), cos_angle)
     return float(angle) if angle.ndim == 0 else angle
-
-
-def is_rotation(R, tol: float = 1e-9) -> bool:
-    """True for a finite 3×3 matrix with RᵀR = I and det R = +1 (to tol)."""
-    R = np.asarray(R, dtype=float)
-    return (
-        R.shape == (3, 3)
-        and bool(np.all(np.isfinite(R)))
-        and bool(np.allclose(R.T @ R, np.eye(3), atol=tol))
-        and abs(np.linalg.det(R) - 1.0) < tol
-    )

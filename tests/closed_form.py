@@ -1,5 +1,6 @@
 """The closed-form leg IK of a registered robot's leg, for the tests (bench.robot_models builds it)."""
-from reference_impl.analytic import leg_ik, leg_ik_batch
+from reference_impl.analytic import leg_ik
+from reference_impl.fast.analytic_batch import leg_ik_batch_full as leg_ik_batch
 
 from bench.robot_models import closed_form_leg
 

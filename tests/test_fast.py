@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from bench.robot_models import closed_form_leg
-from reference_impl import analytic, load_robot, solve_ik
+from reference_impl import load_robot, solve_ik
 from reference_impl import fast
 from reference_impl.fast import FastPathUnavailable, analytic_batch, compile_layout, fk_numpy, lm_batch
 from reference_impl.ik import wrap_revolute
@@ -286,7 +286,7 @@ def test_closed_form_batch_equals_analytic(path, leg_targets, request):
     for parity, (side, foot) in enumerate(OP3.feet.items()):
         T = np.concatenate([reachable.targets[parity::2], unreachable.targets[parity::2]])
         out = solve(_leg_constants(side), T)
-        ref = analytic.leg_ik_batch(closed_form_leg("op3", side), T, verify=False)
+        ref = analytic_batch.leg_ik_batch_full(closed_form_leg("op3", side), T, verify=False)
         np.testing.assert_array_equal(out.branch, ref.branch)
         np.testing.assert_array_equal(out.success, ref.success)
         np.testing.assert_array_equal(out.reachable, ref.reachable)

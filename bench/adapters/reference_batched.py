@@ -21,7 +21,7 @@ import numpy as np
 
 from ._common import as_batch, as_pose, as_poses, as_starts, check_method, frame_list, scatter_columns
 from .base import Capabilities, IKOutcome, IKSettings, NotSupported
-from reference_impl.analytic import leg_ik_batch
+from reference_impl.fast.analytic_batch import leg_ik_batch_full as leg_ik_batch
 
 from ..robot_models import closed_form_leg, closed_form_unavailable
 from .reference import ReferenceAdapter, side_of

@@ -1,18 +1,22 @@
-"""Batched closed-form leg IK: reference_impl.analytic's formulas, lean enough for 10⁶ solves/s.
+"""Batched closed-form leg IK: reference_impl.analytic's steps on arrays of targets.
 
-analytic.leg_ik_batch computes all 8 branches of every target as stacks of 3×3
-matrices, then picks one. Here the same steps are written once, per branch, as
-scalar formulas (`leg_branch`): numpy runs them on arrays of targets, and the
-numba kernel (kernels_numba.leg_ik_batch) compiles the very same function for
-one target at a time. The only construct that differs is `select(c, a, b)`:
-np.where on arrays, `a if c else b` in compiled code.
+    g = LegConstants.from_geometry(geo)
+    fast = leg_ik_batch(g, targets)              # (N, 4, 4) -> FastLegIK: the chosen branch
+    full = leg_ik_batch_full(geo, targets)       # LegIKBatch: every branch, FK-verified errors
 
-Branches are tried in analytic.py's order (ankle roll q₇ or q₇ ± π, hip-roll axis
-±e_x, knee bent +/−; index 4·roll + 2·yaw + knee) and the pick is analytic.py's:
-the first reachable branch within the joint limits, else the first reachable one,
-else the first within the limits (an unreachable target: the knee clipped
-straight), else branch 0. Only the targets still without a pick go on to the
-next branch, so most targets cost one branch.
+analytic.leg_branch computes one branch for one target with 3×3 matrices. Here the
+same steps are written once, per branch, as scalar formulas (`leg_branch`): numpy runs
+them on arrays of targets, and the numba kernel (kernels_numba.leg_ik_batch) compiles
+the very same function for one target at a time. The only construct that differs is
+`select(c, a, b)`: np.where on arrays, `a if c else b` in compiled code.
+
+Branches are analytic.py's (ankle roll q₇ or q₇ ± π, hip-roll axis ±e_x, knee bent +/−;
+index 4·roll + 2·yaw + knee) and so is the pick (analytic.pick_branch): the first
+reachable branch within the joint limits, else the first reachable one, else the first
+within the limits (an unreachable target: the knee clipped straight), else branch 0.
+leg_ik_batch sends only the targets still without a pick on to the next branch, so
+most targets cost one branch; leg_ik_batch_full computes all eight.
+Tests: tests/reference_impl/fast/test_analytic_batch.py (equal to analytic.leg_ik).
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..analytic import COS_SLACK, N_BRANCHES, LegGeometry
+from ..analytic import COS_SLACK, N_BRANCHES, LegGeometry, fk_errors
+from ..checks import as_poses
 
 PI = np.pi
 
@@ -62,16 +67,16 @@ def select(condition, a, b):
 
 
 def _wrap(q):
-    """Angle in [−π, π), as analytic._wrap's (q + π) mod 2π − π (floor is cheaper than mod)."""
+    """Angle in [−π, π), as analytic.wrap's (q + π) mod 2π − π (floor is cheaper than mod)."""
     return q - (2.0 * PI) * np.floor((q + PI) / (2.0 * PI))
 
 
 def leg_branch(g: LegConstants, T, roll_flip, yaw_flip, knee_minus):
-    """One branch of analytic.py's closed form for sole pose(s) T (4, 4, ...): T[i, j] a number or an array.
+    """analytic.leg_branch for sole pose(s) T (4, 4, ...): T[i, j] a number or an array.
 
     Returns the six joint angles in model signs (wrapped to [−π, π)) and cos q_knee
     (the target is reachable on this branch when |cos| ≤ 1 + COS_SLACK; the angles
-    are then those of the clipped cosine). Steps (see analytic.py):
+    are then those of the clipped cosine). Steps (as analytic.leg_branch):
 
       ankle pose   R = R_T R_soleᵀ,  p = p_T − R p_sole,  A = p − a_off R e_x
       ankle roll   r = Rᵀ(C − A),  q₇ = atan2(r_y, r_z) taken into [−π/2, π/2]  [± π]
@@ -151,7 +156,7 @@ def branch_flags(branch: int) -> tuple[bool, bool, bool]:
 
 
 class FastLegIK(NamedTuple):
-    """One row per target; the fields of analytic.LegIKBatch that the pick needs."""
+    """One row per target; the fields of LegIKBatch that the pick needs."""
 
     q: np.ndarray  # (N, 6) the chosen branch's angles (model signs)
     success: np.ndarray  # (N,) reachable AND finite AND within the joint limits
@@ -162,7 +167,7 @@ class FastLegIK(NamedTuple):
 
 def as_targets(targets) -> np.ndarray:
     """targets as a finite float64 array (N, 4, 4); rotations are not checked for
-    orthonormality here (reference_impl.ik.as_poses does that, at a cost)."""
+    orthonormality here (reference_impl.checks.as_poses does that, at a cost)."""
     T = np.asarray(targets, dtype=np.float64)
     if T.ndim != 3 or T.shape[1:] != (4, 4):
         raise ValueError(f"targets must have shape (N, 4, 4), got {T.shape}")
@@ -200,3 +205,49 @@ def leg_ik_batch(g: LegConstants, targets) -> FastLegIK:
             break
     within = ((q >= lower) & (q <= upper)).all(axis=1)
     return FastLegIK(q, found == 3, reachable, within, branch)
+
+
+class LegIKBatch(NamedTuple):
+    """Result of leg_ik_batch_full, one row per target; unpacks as (q, success, ...)."""
+
+    q: np.ndarray  # (N, 6) joint angles (model signs) of the chosen branch
+    success: np.ndarray  # (N,) reachable, finite, within limits (and verified by FK if asked)
+    reachable: np.ndarray  # (N,) some branch reaches the target (limits aside)
+    within_limits: np.ndarray  # (N,) q is within the joint limits
+    branch: np.ndarray  # (N,) index in 0..7 of the chosen branch
+    position_error: np.ndarray  # (N,) m, by forward kinematics (NaN if not verified)
+    rotation_error: np.ndarray  # (N,) rad, by forward kinematics (NaN if not verified)
+    solutions: np.ndarray  # (N, 8, 6) every branch, NaN where that branch cannot reach
+    solutions_within_limits: np.ndarray  # (N, 8) bool
+
+
+def leg_ik_batch_full(geo: LegGeometry, targets, verify: bool = True, tol: float = 1e-10) -> LegIKBatch:
+    """analytic.leg_ik for N sole targets (N, 4, 4) in the root frame: all 8 branches each.
+
+    Targets are checked as reference_impl.checks.as_poses does. With verify, the chosen
+    solution's forward kinematics (analytic.fk_errors) gives position_error and
+    rotation_error, and success also needs both ≤ tol (as leg_ik's success).
+    """
+    T = as_poses(targets)
+    n = len(T)
+    g = LegConstants.from_geometry(geo)
+    Tt = np.ascontiguousarray(T.transpose(1, 2, 0))
+    solutions, cos_knee = np.empty((n, N_BRANCHES, 6)), np.empty((n, N_BRANCHES))
+    for b in range(N_BRANCHES):
+        angles, cos_knee[:, b] = leg_branch(g, Tt, *branch_flags(b))
+        solutions[:, b] = np.stack(angles, axis=1)
+    finite = np.isfinite(solutions).all(-1)
+    ok = (np.abs(cos_knee) <= 1.0 + COS_SLACK) & finite
+    within = finite & ((solutions >= geo.lower) & (solutions <= geo.upper)).all(-1)
+    inside = ok & within
+    branch = np.where(inside.any(1), np.argmax(inside, 1),
+                      np.where(ok.any(1), np.argmax(ok, 1), np.argmax(within, 1)))
+    rows = np.arange(n)
+    q = solutions[rows, branch]
+    position_error = rotation_error = np.full(n, np.nan)
+    success = inside.any(1)
+    if verify and n:
+        position_error, rotation_error = fk_errors(geo, q, T)
+        success = success & (position_error <= tol) & (rotation_error <= tol)
+    return LegIKBatch(q, success, ok.any(1), within[rows, branch], branch, position_error, rotation_error,
+                      np.where(ok[..., None], solutions, np.nan), inside)

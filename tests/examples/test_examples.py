@@ -14,7 +14,7 @@ from bench.adapters import ADAPTERS
 from reference_impl import load_robot
 from robots import get_robot_spec
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 EXAMPLES = ROOT / "examples"
 TIME_LIMIT = 120  # s per script
 

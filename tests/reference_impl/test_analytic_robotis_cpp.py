@@ -16,12 +16,13 @@ import pytest
 
 from reference_impl import load_robot
 from closed_form import op3_batch
-from reference_impl.analytic import LegGeometry, leg_ik_batch
+from reference_impl.analytic import LegGeometry
+from reference_impl.fast.analytic_batch import leg_ik_batch_full as leg_ik_batch
 from reference_impl.batch import rotation_angle_batch
 from reference_impl.rotation import rpy_to_matrix
 from robots import get_robot_spec
 
-CPP = Path(__file__).resolve().parents[2] / "shared" / "reference" / "robotis_cpp"
+CPP = Path(__file__).resolve().parents[3] / "shared" / "reference" / "robotis_cpp"
 pytestmark = pytest.mark.skipif(not CPP.is_dir(), reason="../shared/reference is absent")
 
 OP3 = get_robot_spec("op3")

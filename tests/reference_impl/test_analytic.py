@@ -1,16 +1,16 @@
-"""Closed-form leg IK: exact round trips, every branch, Kajita's formula, clean failures."""
+"""Closed-form leg IK (reference_impl.analytic, one target per call): exact round trips,
+every branch, Kajita's formula, clean failures. The batched form: fast/test_analytic_batch.py."""
 
 import copy
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from reference_impl import load_robot
 from bench.robot_models import closed_form_leg
-from closed_form import op3_batch, op3_single, textbook_batch, textbook_single
-from reference_impl.analytic import (
-    LegGeometry, leg_ik, leg_ik_batch,
-)
+from closed_form import op3_single, textbook_single
+from reference_impl.analytic import LegGeometry, leg_ik
 from reference_impl.batch import rotation_angle_batch
 from robots import get_robot_spec
 
@@ -33,6 +33,19 @@ def leg_targets(robot, name, side, n, seed):
     return Q[:, [robot.joint_index(j) for j in spec.leg_joints[side]]], T
 
 
+def solve_each(geo, T):
+    """leg_ik on each target, its results stacked: q (n, 6), success, branch, solutions (n, 8, 6), ..."""
+    results = [leg_ik(geo, t) for t in T]
+    return SimpleNamespace(
+        q=np.array([list(r.q.values()) for r in results]), success=np.array([r.success for r in results]),
+        converged=np.array([r.converged for r in results]),
+        within_limits=np.array([r.within_limits for r in results]),
+        branch=np.array([r.extra["branch"] for r in results]),
+        position_error=np.array([r.position_error for r in results]),
+        solutions=np.array([r.extra["solutions"] for r in results]),
+        solutions_within_limits=np.array([r.extra["solutions_within_limits"] for r in results]))
+
+
 def sole_errors(robot, name, side, q_leg, T):
     """Position and rotation errors of FK(q_leg) (our own robot copy) against T."""
     spec = get_robot_spec(name)
@@ -45,14 +58,14 @@ def sole_errors(robot, name, side, q_leg, T):
 
 @pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("side", SIDES)
-def test_round_trip_10000_configurations(robots, name, side):
+def test_round_trip_random_configurations(robots, name, side):
     """For random in-limit targets the closed form succeeds, reaches each sole pose and recovers the angles."""
-    q_true, T = leg_targets(robots[name], name, side, 10_000, seed=2024)
-    out = leg_ik_batch(closed_form_leg(name, side), T)
+    q_true, T = leg_targets(robots[name], name, side, 100, seed=2024)
+    out = solve_each(closed_form_leg(name, side), T)
     position, rotation = sole_errors(robots[name], name, side, out.q, T)
     print(f"\n{name} {side}: round trip max {position.max():.2e} m, {rotation.max():.2e} rad; "
           f"branches used {np.bincount(out.branch, minlength=8).tolist()}")
-    assert out.success.all() and out.reachable.all() and out.within_limits.all()
+    assert out.success.all() and out.converged.all() and out.within_limits.all()
     assert position.max() <= 1e-10 and rotation.max() <= 1e-10
     np.testing.assert_allclose(out.position_error, position, atol=1e-15)
     # The configuration that made the target is one of the in-limit solutions. Angles are
@@ -66,8 +79,8 @@ def test_op3_branches_in_use():
     """In-limit OP3 targets need the knee's second branch too (the left knee may bend
     backwards to −0.1π): branch 1 where branch 0 leaves the limits."""
     robot = load_robot(get_robot_spec("op3").urdf)
-    _, T = leg_targets(robot, "op3", "left", 2000, seed=1)
-    out = op3_batch("left", T)
+    _, T = leg_targets(robot, "op3", "left", 200, seed=1)
+    out = solve_each(closed_form_leg("op3", "left"), T)
     assert set(out.branch.tolist()) == {0, 1}
     assert (out.q[out.branch == 1, 3] < 0).all() and (out.q[out.branch == 0, 3] >= 0).all()
 
@@ -75,8 +88,8 @@ def test_op3_branches_in_use():
 @pytest.mark.parametrize("name", ROBOTS)
 def test_every_branch_reaches_the_target(robots, name):
     """All 8 solutions (in limits or not) are exact wherever they exist."""
-    _, T = leg_targets(robots[name], name, "right", 500, seed=8)
-    out = leg_ik_batch(closed_form_leg(name, "right"), T)
+    _, T = leg_targets(robots[name], name, "right", 60, seed=8)
+    out = solve_each(closed_form_leg(name, "right"), T)
     found = 0
     for b in range(8):
         exists = np.isfinite(out.solutions[:, b]).all(1)
@@ -122,9 +135,9 @@ def test_textbook_equals_kajita_ik_leg(robots, side):
     the one we return whenever his hip yaw is within ±π/2 (our first yaw branch;
     his q₂ = atan2(−R₁₂, R₂₂) takes the yaw with cos q₃ > 0 instead)."""
     robot = robots["textbook_biped"]
-    _, T = leg_targets(robot, "textbook_biped", side, 1000, seed=4)
+    _, T = leg_targets(robot, "textbook_biped", side, 150, seed=4)
     hip = np.array([0.0, 0.1 if side == "left" else -0.1, 0.0])
-    out = textbook_batch(side, T)
+    out = solve_each(closed_form_leg("textbook_biped", side), T)
     kajita = kajita_ik_leg(T, hip)
     position, rotation = sole_errors(robot, "textbook_biped", side, kajita, T)
     # His formula is exact too, up to the digits asin(A sin(π − q₅)/C) loses near a
@@ -171,19 +184,6 @@ def test_knee_limit_violation_fails_with_a_message():
     assert not res.extra["solutions_within_limits"].any()
 
 
-def test_scalar_equals_batch():
-    """The single-target closed form returns exactly the batch's angles and branch, in leg-joint order."""
-    robot = load_robot(get_robot_spec("op3").urdf)
-    _, T = leg_targets(robot, "op3", "right", 30, seed=11)
-    out = op3_batch("right", T)
-    for n, target in enumerate(T):
-        res = op3_single("right", target)
-        assert res.success and res.method == "analytic" and res.iterations == 0
-        np.testing.assert_array_equal(list(res.q.values()), out.q[n])
-        assert list(res.q) == list(get_robot_spec("op3").leg_joints["right"])
-        assert res.extra["branch"] == out.branch[n]
-
-
 def test_op3_geometry_is_read_from_the_model():
     """OP3's leg geometry (hip offset, thigh, shank, sole, axis signs, yaw origin) is read from its URDF."""
     left, right = closed_form_leg("op3", "left"), closed_form_leg("op3", "right")
@@ -200,11 +200,11 @@ def test_op3_geometry_is_read_from_the_model():
 def test_offset_hip_needs_the_exact_form():
     """With the hip offset d ignored (Kajita's formula) the OP3 sole misses by about d."""
     robot = load_robot(get_robot_spec("op3").urdf)
-    _, T = leg_targets(robot, "op3", "left", 200, seed=12)
+    _, T = leg_targets(robot, "op3", "left", 50, seed=12)
     ideal = copy.deepcopy(robot)
     ideal.link("l_hip_pitch_link").b = np.array([0.024, 0.019, 0.0])  # d = 0
     geo = LegGeometry.from_robot(ideal, "l_leg_end")
-    q = leg_ik_batch(geo, T, verify=False).q
+    q = solve_each(geo, T).q
     position, _ = sole_errors(robot, "op3", "left", q, T)
     assert 1e-5 < position.max() < 2e-4
 
@@ -234,14 +234,8 @@ def test_bad_targets(target, match):
         op3_single("left", target)
 
 
-def test_bad_batch_and_side():
-    """A batch names its non-finite target or bad shape, an unknown side is refused, and leg_ik fails quietly."""
-    targets = np.tile(np.eye(4), (3, 1, 1))
-    targets[2, 0, 3] = np.inf
-    with pytest.raises(ValueError, match=r"targets\[2\] has a non-finite entry"):
-        op3_batch("left", targets)
-    with pytest.raises(ValueError, match="shape"):
-        op3_batch("left", np.eye(4))
+def test_bad_side():
+    """An unknown side is refused, and leg_ik fails quietly on an unreachable identity pose."""
     with pytest.raises(ValueError, match="side must be one of"):
         op3_single("middle", np.eye(4))
     assert leg_ik(closed_form_leg("op3", "left"), np.eye(4)).success is False
