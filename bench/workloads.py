@@ -40,7 +40,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from reference_impl import Robot, singularity
+from reference_impl import Robot, geometry, singularity
+from reference_impl.geometry import collinear_axes, finite_limits, line_residual  # noqa: F401 (bench.workloads API)
 from robots import SIDES, get_robot_spec
 
 from .robot_models import reference_robot
@@ -124,10 +125,6 @@ class Workload:
     def __len__(self) -> int:
         return len(self.q)
 
-    @property
-    def sides(self) -> tuple[str, ...]:
-        return tuple(target_side(i) for i in range(len(self)))
-
 
 # -- shared helpers ---------------------------------------------------------------------
 
@@ -169,12 +166,6 @@ def family_unavailable(robot_name: str, family: str) -> str:
     return ""
 
 
-def finite_limits(robot: Robot) -> tuple[np.ndarray, np.ndarray]:
-    """Joint limits, with unbounded joints sampled in [-π, π]."""
-    lower, upper = robot.joint_limits
-    return np.where(np.isfinite(lower), lower, -np.pi), np.where(np.isfinite(upper), upper, np.pi)
-
-
 def random_configurations(robot: Robot, n: int, rng: np.random.Generator) -> np.ndarray:
     """(n, dof) configurations uniform inside the joint limits."""
     lower, upper = finite_limits(robot)
@@ -197,19 +188,9 @@ def frame_pose(robot: Robot, q: np.ndarray, frame: str) -> np.ndarray:
 
 def world_axis(robot: Robot, joint: str) -> np.ndarray:
     """World direction of a joint axis at the robot's current state (FK done)."""
-    link = robot.link(_joint_link(robot, joint))
+    robot.joint_index(joint)  # a movable joint, or ValueError naming it
+    link = robot.link(robot.joint_link(joint))
     return link.R @ link.a
-
-
-def _joint_link(robot: Robot, joint: str) -> str:
-    """Name of the link whose (parent-side) joint is `joint`."""
-    robot.joint_index(joint)  # validates the name
-    return _links_by_joint(robot)[joint]
-
-
-@lru_cache(maxsize=None)
-def _links_by_joint(robot: Robot) -> dict[str, str]:
-    return {link.joint_name: link.name for link in robot.links if link.joint_name}
 
 
 def family_distance(robot: Robot, robot_name: str, q: np.ndarray, side: str, family: str) -> float:
@@ -219,80 +200,13 @@ def family_distance(robot: Robot, robot_name: str, q: np.ndarray, side: str, fam
     return singularity.leg_posture_distances(robot, roles, q)[SINGULAR_FAMILIES[family]]
 
 
-@lru_cache(maxsize=None)
-def _leg_links(robot: Robot, joints: tuple[str, ...]) -> tuple[int, ...]:
-    """Indices in robot.links of the links moved by each of the leg's joints."""
-    return tuple(robot.link_index(_joint_link(robot, joint)) for joint in joints)
-
-
-def line_residual(robot: Robot, joints, Q: np.ndarray, roles) -> tuple[np.ndarray, np.ndarray]:
-    """Residual of axis collinearity and its derivative, for each row of Q (M, dof).
-
-    r = [a_i × a_j; a_i × (p_j − p_i)] (M, 6) for the world axis a and origin p of the
-    leg's joints roles = (i, j), zero iff joint j's axis lies on joint i's line; ∂r/∂q
-    (M, 6, j − i − 1) over the joints k between them, which move a_j by a_k × a_j and
-    p_j by a_k × (p_j − p_k) (a_i, p_i do not move). One batched FK; robot state untouched.
-    """
-    links = _leg_links(robot, tuple(joints))
-    T = robot.forward_kinematics_batch(Q)[:, list(links)]
-    axes = np.stack([T[:, k, :3, :3] @ robot.links[link].a for k, link in enumerate(links)], axis=1)
-    origins = T[:, :, :3, 3]
-    i, j = roles
-    a_i, p_i, a_j, p_j = axes[:, i], origins[:, i], axes[:, j], origins[:, j]
-    r = np.concatenate([np.cross(a_i, a_j), np.cross(a_i, p_j - p_i)], axis=1)
-    between = range(i + 1, j)
-    dr = np.stack([np.concatenate([np.cross(a_i, np.cross(axes[:, k], a_j)),
-                                   np.cross(a_i, np.cross(axes[:, k], p_j - origins[:, k]))], axis=1)
-                   for k in between], axis=2)
-    return r, dr
-
-
-def _min_norm_steps(A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Minimum-norm least-squares x of A x = b for stacks A (M, m, n), b (M, m), by SVD
-    (singular values below max(m, n)·eps·σ_max count as zero, numpy.linalg.lstsq's rule)."""
-    U, s, Vt = np.linalg.svd(A, full_matrices=False)
-    keep = s > max(A.shape[1:]) * np.finfo(float).eps * s[:, :1]
-    inv = np.divide(1.0, s, out=np.zeros_like(s), where=keep)
-    return np.einsum("mij,mi->mj", Vt, inv * np.einsum("mki,mk->mi", U, b))
-
-
-def collinear_axes(robot: Robot, joints, Q: np.ndarray, roles, limits=None, tol: float = 1e-15,
-                   accept: float = 1e-12, max_iter: int = 50) -> tuple[np.ndarray, np.ndarray]:
-    """Make two joint axes of a leg collinear (the same line), for each start row of Q.
-
-    joints: the leg's joints, hip to foot; roles = (i, j): the positions in joints of the two
-    axes (role_positions(robot_name, side, ALIGNED_AXES[family])).
-    Projected Gauss-Newton on line_residual over the joints between i and j: minimum-norm
-    steps, each clipped to limits ((lower, upper), default finite_limits(robot)); a row stops
-    once |r| < tol. Returns (Q', ok): the iterates (M, dof) and whether each row ended with
-    |r| ≤ accept (the axes collinear, the configuration inside the limits). Other joints
-    keep their start values. Collinear axes give equal Jacobian columns up to sign, so the
-    leg's Jacobian loses rank there.
-    """
-    Q = np.array(Q, dtype=float, ndmin=2)
-    lower, upper = finite_limits(robot) if limits is None else limits
-    cols = [robot.joint_index(joints[k]) for k in range(roles[0] + 1, roles[1])]
-    active = np.arange(len(Q))
-    for _ in range(max_iter):
-        r, dr = line_residual(robot, joints, Q[active], roles)
-        moving = np.linalg.norm(r, axis=1) >= tol
-        active, r, dr = active[moving], r[moving], dr[moving]
-        if not len(active):
-            break
-        step = Q[np.ix_(active, cols)] - _min_norm_steps(dr, r)
-        Q[np.ix_(active, cols)] = np.clip(step, lower[cols], upper[cols])
-    residual = np.linalg.norm(line_residual(robot, joints, Q, roles)[0], axis=1)
-    ok = (residual <= accept) & np.all((Q >= lower) & (Q <= upper), axis=1)
-    return Q, ok
-
-
 def collinear_configurations(robot: Robot, robot_name: str, side: str, roles, n: int,
                              rng: np.random.Generator, max_iter: int = 15, max_rounds: int = 50) -> np.ndarray:
     """(n, dof) configurations inside the limits with the two axes (roles) of one leg exactly
-    collinear: collinear_axes from random in-limit starts, retried from fresh random starts
-    for those that do not converge within max_iter (from 20 to 85 % converge, depending on
-    robot and pair; 15 iterations keep nearly all that would converge in 50, at a third of
-    the cost). The rest of each configuration keeps its random start values."""
+    collinear: geometry.collinear_axes from random in-limit starts, retried from fresh random
+    starts for those that do not converge within max_iter (the share that converges and the
+    choice of max_iter: docs/lecture.md, "Collinear axes"). The rest of each configuration
+    keeps its random start values."""
     joints = get_robot_spec(robot_name).leg_joints[side]
     found: list[np.ndarray] = []
     count = tried = 0
@@ -311,17 +225,9 @@ def collinear_configurations(robot: Robot, robot_name: str, side: str, roles, n:
 
 
 def reach_bound(robot: Robot, robot_name: str, side: str) -> tuple[np.ndarray, float]:
-    """(hip point, bound): the first leg joint's origin, which no leg joint moves, and
-    the sum of the link offsets from it to the foot frame, which by the triangle
-    inequality bounds the hip-to-foot distance in every configuration."""
+    """geometry.reach_bound of one leg: (hip point, bound on the hip-to-foot distance)."""
     spec = get_robot_spec(robot_name)
-    hip_joint = spec.leg_joints[side][0]
-    route = robot.route(spec.feet[side])
-    hip_link = robot.link_index(_joint_link(robot, hip_joint))
-    robot.forward_kinematics(np.zeros(robot.dof))
-    hip = robot.links[hip_link].p.copy()
-    after = route[route.index(hip_link) + 1 :]
-    return hip, float(sum(np.linalg.norm(robot.links[j].b) for j in after))
+    return geometry.reach_bound(robot, spec.leg_joints[side][0], spec.feet[side])
 
 
 def random_rotations(n: int, rng: np.random.Generator) -> np.ndarray:
@@ -348,31 +254,11 @@ def _targets_of(robot: Robot, robot_name: str, Q: np.ndarray) -> tuple[tuple[str
 
 
 @lru_cache(maxsize=None)
-def straight_knee_angle(robot_name: str, side: str, samples: int = 3601) -> float | None:
-    """The knee angle that straightens a leg (the other joints at 0): where the distance from
-    the joint before the knee to the joint after it (the foot, for a last-joint knee) is largest
-    over a whole turn, if that angle lies within the knee's limits (a knee that cannot
-    hyperextend is straight at a limit); None otherwise."""
+def straight_knee_angle(robot_name: str, side: str) -> float | None:
+    """geometry.straight_knee_angle of one leg of a registered robot (None: no straight knee within its limits)."""
     spec = get_robot_spec(robot_name)
-    robot = reference_robot(robot_name)
-    joints = spec.leg_joints[side]
-    k = joints.index(spec.knee_joints[side])
-    links = _leg_links(robot, joints)
-    knee = robot.joint_index(joints[k])
-    end = links[k + 1] if k + 1 < len(joints) else robot.link_index(spec.feet[side])
-    lower, upper = robot.joint_limits
-    Q = np.zeros((samples, robot.dof))
-    Q[:, knee] = np.linspace(-np.pi, np.pi, samples)
-    T = robot.forward_kinematics_batch(Q)
-    reach = np.linalg.norm(T[:, end, :3, 3] - T[:, links[k - 1], :3, 3], axis=1)
-    i = int(np.argmax(reach))
-    step = 2 * np.pi / (samples - 1)
-    left, mid, right = reach[(i - 1) % samples], reach[i], reach[(i + 1) % samples]
-    curvature = left - 2 * mid + right
-    best = float(Q[i, knee] + (0.5 * step * (left - right) / curvature if curvature < 0 else 0.0))  # parabola's top
-    if not lower[knee] - step <= best <= upper[knee] + step:
-        return None
-    return float(np.clip(best, lower[knee], upper[knee]))
+    return geometry.straight_knee_angle(reference_robot(robot_name), spec.leg_joints[side],
+                                        spec.knee_joints[side], spec.feet[side])
 
 
 def _near_straight_knee(robot, name, rng, spec) -> tuple[np.ndarray, np.ndarray]:

@@ -25,7 +25,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .ik import typical_link_length
+from .geometry import typical_link_length
 
 # The lecture's names of a leg's joints (its roles), hip to foot; a leg may lack some.
 LEG_ROLES = ("hip_yaw", "hip_roll", "hip_pitch", "knee", "ank_pitch", "ank_roll")
@@ -142,7 +142,7 @@ def _axis_lines(robot, names, Q) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     T = robot.forward_kinematics_batch(Q[None])[0]
     lines = {}
     for name in names:
-        j = next(i for i, link in enumerate(robot.links) if link.joint_name == name)
+        j = robot.link_index(robot.joint_link(name))
         lines[name] = (T[j, :3, 3], T[j, :3, :3] @ robot.links[j].a)
     return lines
 
@@ -188,7 +188,7 @@ def leg_posture_distances(robot, roles: Mapping[str, str], q=None) -> dict[str, 
     seen along the pitch axes (0 straight, also 0 folded flat). The aligned-axes
     families: max(angle between the two axes, offset between the lines / l),
     l = typical link length on the route to the ankle-roll joint
-    (ik.typical_link_length). q: None (current state), a dict, a full array in
+    (geometry.typical_link_length). q: None (current state), a dict, a full array in
     joint_names order, or one angle per entry of roles, in its order. The robot's
     state is not changed.
     """
@@ -201,8 +201,8 @@ def leg_posture_distances(robot, roles: Mapping[str, str], q=None) -> dict[str, 
             distances[family] = _knee_distance(*(line[role] for role in FAMILY_ROLES[family]))
         else:
             first, second = FAMILY_ROLES[family]
-            ankle = next(link.name for link in robot.links if link.joint_name == roles[second])
-            distances[family] = _line_distance(line[first], line[second], typical_link_length(robot, ankle))
+            length = typical_link_length(robot, robot.joint_link(roles[second]))
+            distances[family] = _line_distance(line[first], line[second], length)
     return distances
 
 

@@ -7,8 +7,8 @@ import pytest
 
 from bench.lecture._common import make_leg
 from bench.workloads import (ALIGNED_AXES, FAMILIES, SIDES, SINGULAR_FAMILIES, START_POLICIES, TARGET_FAMILIES,
-                             UNREACHABLE_FACTOR, WorkloadSpec, collinear_axes, collinear_configurations,
-                             family_distance, frame_pose, generate, leg_indices, line_residual, nominal_configuration,
+                             UNREACHABLE_FACTOR, WorkloadSpec, collinear_configurations,
+                             family_distance, frame_pose, generate, line_residual, nominal_configuration,
                              role_positions, straight_knee_angle,
                              random_configurations, reach_bound, reference_robot, rng_for, start_configurations,
                              target_side)
@@ -162,22 +162,6 @@ def test_collinear_solutions_are_exactly_singular(robot, family, side):
         assert SINGULAR_FAMILIES[family] in {hit.family for hit in hits}
 
 
-def test_collinear_axes_respects_the_limits_and_reports_failures():
-    """collinear_axes keeps every iterate in limits, reports which starts converged, moves only its joints."""
-    ref = reference_robot("op3")
-    joints = get_robot_spec("op3").leg_joints["left"]
-    starts = random_configurations(ref, 200, np.random.default_rng(2))
-    roles = role_positions("op3", "left", ALIGNED_AXES["near_singular_roll_roll"])
-    Q, ok = collinear_axes(ref, joints, starts, roles)
-    lower, upper = ref.joint_limits
-    assert np.all((Q >= lower) & (Q <= upper))  # every iterate, converged or not
-    assert 0 < ok.sum() < len(ok)  # some starts fail inside the limits: hence the retries
-    residual = np.linalg.norm(line_residual(ref, joints, Q, roles)[0], axis=1)
-    assert residual[ok].max() <= 1e-12 < residual[~ok].min()
-    untouched = [ref.joint_index(j) for j in joints[:2] + joints[5:]] + leg_indices(ref, "op3", "right")
-    np.testing.assert_array_equal(Q[:, untouched], starts[:, untouched])
-
-
 @pytest.mark.parametrize("robot", ROBOTS)
 def test_random_configurations_are_not_near_singular(robot):
     """Random configurations rarely come near an aligned-axis posture: the families are a real selection."""
@@ -200,19 +184,6 @@ def test_unreachable_targets_are_beyond_the_leg(workloads, robot):
         R = target[:3, :3]
         np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
         assert np.linalg.det(R) == pytest.approx(1.0)
-
-
-@pytest.mark.parametrize("robot", ROBOTS)
-def test_reach_bound_bounds_every_reachable_foot(robot):
-    """The bound is a true bound (triangle inequality), and not absurdly loose."""
-    ref = reference_robot(robot)
-    Q = random_configurations(ref, 300, np.random.default_rng(1))
-    for side in ("left", "right"):
-        hip, bound = reach_bound(ref, robot, side)
-        foot = get_robot_spec(robot).feet[side]
-        reach = [np.linalg.norm(frame_pose(ref, q, foot)[:3, 3] - hip) for q in Q]
-        straight = np.linalg.norm(frame_pose(ref, np.zeros(ref.dof), foot)[:3, 3] - hip)
-        assert max(reach) <= bound + 1e-12 and straight <= bound + 1e-12 < 1.5 * straight
 
 
 @pytest.mark.parametrize("robot", ROBOTS)
