@@ -1,10 +1,9 @@
 """One thread for every library during measurements.
 
 Pinocchio, PlaCo, the reference paths and the numba kernels each run on one
-core; torch would otherwise use every core for its batched calls. On the
-project's shared 2-core machine two torch threads next to any other process
-made pytorch-kinematics' batched IK ~30× slower (0.33 → 11 ms per target,
-1000 targets), so every measuring step runs torch on one thread and records it.
+core; torch would otherwise use every core for its batched calls and compete
+with every other process on the machine. So every measuring step runs torch on
+one thread and records it (why: docs/lecture.md, "One thread while measuring").
 """
 
 from __future__ import annotations

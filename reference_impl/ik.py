@@ -22,10 +22,8 @@ not the lecture's: they live in reference_impl.ik_limits and are passed in as
 objects, solve_ik(..., method="lm", limits=InteriorLimits()).
 
 Revolute angles are reported modulo 2π, in [mid − π, mid + π) around the centre
-mid of their range (see wrap_revolute): a full turn is the same pose, and the
-lecture's limit check would otherwise reject q + 2π for a reachable q. Pass
-wrap_angles=False for the angles as the iteration left them (as the lecture's
-MATLAB does: its Newton-vs-LM figure shows the knee at thousands of degrees).
+mid of their range (wrap_revolute; why: docs/lecture.md); wrap_angles=False keeps
+the angles as the iteration left them.
 
 State: like the lecture's MoveJoints, the solver moves the robot. On return the
 robot holds the returned q (the last finite iterate) with forward kinematics
@@ -69,11 +67,9 @@ def calc_vw_err(target: np.ndarray, now: np.ndarray) -> np.ndarray:
 def newton_step(J: np.ndarray, err: np.ndarray, *, step: float = 1.0) -> np.ndarray:
     """Newton-Raphson: Δq = η Jᵀ(JJᵀ)⁻¹ err, q(t+1) = q(t) + Δq, η the step scale.
 
-    η = 1 is the lecture's calcInverseKinematics (ROBOTIS's C++); Kajita's MATLAB
-    InverseKinematics scales by 0.5, which takes more steps near the target but
-    overshoots less from far away. JJᵀ must be invertible (6 × 6 of rank 6, so
-    k ≥ 6): an exactly singular one raises LinAlgError, which solve_ik reports as
-    a failure.
+    η = 1 is the lecture's calcInverseKinematics (Kajita's MATLAB uses 0.5, see
+    docs/lecture.md). JJᵀ must be invertible (6 × 6 of rank 6, so k ≥ 6): an exactly
+    singular one raises LinAlgError, which solve_ik reports as a failure.
     """
     return step * (J.T @ np.linalg.solve(J @ J.T, err))
 
@@ -249,9 +245,8 @@ def lm_weights(robot, link: str) -> tuple[np.ndarray, float]:
 
 
 def dls_damping(robot, link: str) -> float:
-    """Default λ for DLS: 1e-3 × l (l = typical_link_length): small beside the position
-    singular values (≈ l) so the iteration ends at ‖err‖ < 1e-10, yet it keeps the
-    step bounded (|Δq| ≤ ‖e‖/(2λ)) at a singularity. Override: damping=..."""
+    """Default λ for DLS: 1e-3 × l (l = typical_link_length; why: docs/lecture.md).
+    Override: solve_ik(..., method="dls", damping=...)."""
     return 1e-3 * typical_link_length(robot, link)
 
 

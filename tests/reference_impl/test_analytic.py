@@ -69,7 +69,7 @@ def test_round_trip_random_configurations(robots, name, side):
     assert position.max() <= 1e-10 and rotation.max() <= 1e-10
     np.testing.assert_allclose(out.position_error, position, atol=1e-15)
     # The configuration that made the target is one of the in-limit solutions. Angles are
-    # less exact than poses near a straight knee (acos near 1): measured ≤ 1.5e-11 rad here.
+    # less exact than poses near a straight knee (acos near 1), hence the looser bound.
     gap = np.abs(out.solutions - q_true[:, None]).max(-1)
     gap = np.where(out.solutions_within_limits, gap, np.inf).min(1)
     assert gap.max() <= 1e-9
@@ -141,11 +141,11 @@ def test_textbook_equals_kajita_ik_leg(robots, side):
     kajita = kajita_ik_leg(T, hip)
     position, rotation = sole_errors(robot, "textbook_biped", side, kajita, T)
     # His formula is exact too, up to the digits asin(A sin(π − q₅)/C) loses near a
-    # straight knee (measured 2.3e-10 m at worst here; ours stays ≤ 1e-12).
+    # straight knee; ours stays ≤ 1e-12.
     assert position.max() <= 1e-9 and rotation.max() <= 1e-10
     assert out.position_error.max() <= 1e-12
     # Near a straight knee the angles are less exact than the poses (Kajita's asin
-    # again): measured 1.3e-6 rad at worst, 1e-14 typically. Branches differ by ≫ 1e-5.
+    # again). Branches differ by ≫ 1e-5.
     assert np.nanmin(angle_gap(out.solutions, kajita[:, None]), axis=1).max() <= 1e-5
     same_branch = np.abs(kajita[:, 0]) < np.pi / 2
     assert same_branch.mean() > 0.4
