@@ -294,8 +294,8 @@ def test_analytic_ik_batched_matches_single_and_is_only_for_feet(op3, ik_problem
     """Batched closed-form IK equals the single one, fails out of reach, and is refused for a non-foot frame."""
     ref, Q, q0 = ik_problem
     batched = get("reference_batched", op3)
-    if "analytic" not in batched.ik_methods or "analytic" not in ref.ik_methods:
-        pytest.skip("no closed-form leg IK in reference_impl")
+    # The OP3's legs have Kajita's structure: losing the closed form is a regression, not a skip.
+    assert "analytic" in batched.ik_methods and "analytic" in ref.ik_methods, (batched.ik_methods, ref.ik_methods)
     targets = ref.fk_batch(Q, ["l_leg_end"])[:, 0]
     far = targets[0].copy()
     far[2, 3] -= 1.0  # 1 m lower: out of reach

@@ -2,9 +2,12 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from reference_impl import load_robot
-from reference_impl.rotation import rodrigues, rpy_to_matrix
+from reference_impl.rotation import rodrigues, rotation_log, rpy_to_matrix
+from robots import get_robot_spec
 
 # base ─┬─ j1 (revolute z) ─ link1 ─ j2 (prismatic x) ─ link2
 #       └─ j3 (fixed, rpy)  ─ link3 ─ j4 (continuous, axis (0, 2, 0)) ─ link4
@@ -184,3 +187,53 @@ def test_xacro_macro_gives_the_same_robot_as_its_expansion(tmp_path):
     np.testing.assert_allclose(robot.joint_limits[1], [np.pi / 2] * 2)
     robot.forward_kinematics([0.2, -0.2])
     np.testing.assert_allclose(robot.transform("r_thigh")[:3, 3], [0, -0.1, 0])
+
+
+# -- properties on the OP3 legs (hypothesis) ----------------------------------------------
+OP3 = get_robot_spec("op3")
+ROBOT = load_robot(OP3.urdf)
+LOWER, UPPER = ROBOT.joint_limits
+
+
+def _configurations():
+    return st.lists(
+        st.floats(0.0, 1.0), min_size=ROBOT.dof, max_size=ROBOT.dof
+    ).map(lambda u: LOWER + np.asarray(u) * (UPPER - LOWER))
+
+
+@settings(max_examples=60, deadline=None)
+@given(q=_configurations())
+def test_every_link_rotation_is_proper(q):
+    """At any in-limit configuration every link's rotation is orthonormal with determinant 1."""
+    ROBOT.forward_kinematics(q)
+    for link in ROBOT.link_names:
+        R = ROBOT.transform(link)[:3, :3]
+        np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-13)
+        assert np.linalg.det(R) == pytest.approx(1.0, abs=1e-13)
+
+
+def _pose_difference(T_a, T_b):
+    """Finite-difference twist [Δp; Δθ] taking T_a to T_b, in world axes."""
+    return np.r_[T_b[:3, 3] - T_a[:3, 3], rotation_log(T_b[:3, :3] @ T_a[:3, :3].T)]
+
+
+@settings(max_examples=40, deadline=None)
+@given(q=_configurations(), side=st.sampled_from(["left", "right"]))
+def test_jacobian_columns_are_finite_differences_of_fk(q, side):
+    """Each sole Jacobian column equals the central finite difference of FK along its joint."""
+    frame = OP3.feet[side]
+    ROBOT.forward_kinematics(q)
+    J = ROBOT.jacobian(frame)
+    route = ROBOT.route_joints(frame)
+    h = 1e-6
+    for column, joint in enumerate(route):
+        i = ROBOT.joint_index(joint)
+        plus, minus = q.copy(), q.copy()
+        plus[i] += h
+        minus[i] -= h
+        ROBOT.forward_kinematics(plus)
+        T_plus = ROBOT.transform(frame)
+        ROBOT.forward_kinematics(minus)
+        T_minus = ROBOT.transform(frame)
+        numeric = _pose_difference(T_minus, T_plus) / (2 * h)
+        np.testing.assert_allclose(J[:, column], numeric, atol=1e-8)
