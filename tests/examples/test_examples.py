@@ -38,7 +38,7 @@ def number(pattern: str, text: str) -> list[float]:
 def test_every_example_is_tested():
     """Each script in examples/ has a test here (a new one cannot go unrun)."""
     tested = {"01_link_tree_and_fk.py", "02_jacobian_foot_lift.py", "03_newton_vs_lm.py",
-              "04_singularity_measures.py", "05_reference_vs_pinocchio.py"}
+              "04_singularity_measures.py", "05_reference_vs_pinocchio.py", "06_closed_form_leg_ik.py"}
     assert {p.name for p in EXAMPLES.glob("*.py")} == tested
 
 
@@ -86,3 +86,14 @@ def test_reference_vs_pinocchio():
         return
     assert number(r"largest FK difference: (\S+)", out)[0] <= 1e-12
     assert number(r"largest Jacobian difference: (\S+)", out)[0] <= 1e-12
+
+
+def test_closed_form_leg_ik():
+    """The closed form recovers the posture that made the target, exactly, and lists all 8 branches."""
+    out = run_example("06_closed_form_leg_ik.py")
+    assert "closed form, branch 0: success True" in out
+    rows = re.findall(r"^(l_\w+)\s+(\S+)\s+(\S+)$", out, flags=re.MULTILINE)
+    assert len(rows) == 6 and all(abs(float(a) - float(b)) <= 1e-6 for _, a, b in rows)
+    position, rotation = number(r"FK error of the answer: position (\S+) m, rotation (\S+) rad", out)
+    assert position <= 1e-12 and rotation <= 1e-12
+    assert len(re.findall(r"^\s+[0-7]\s", out, flags=re.MULTILINE)) == 8
