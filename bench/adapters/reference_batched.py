@@ -6,7 +6,7 @@ on arrays of configurations: Robot.forward_kinematics_batch(Q) -> (N, n_links,
 only the description fields of the links (no per-link state). Single-config
 calls are batches of one.
 
-IK: only the closed form ("analytic", reference_impl.analytic.<robot>_leg_ik_batch,
+IK: only the closed form ("analytic", reference_impl.fast.analytic_batch.leg_ik_batch_full,
 whose q columns are spec.leg_joints[side]) for the foot frames of robots that have
 one; ik_batch solves all targets in one vectorised call (verify=True: its success
 flag includes an FK check at tol = min(position_tol, rotation_tol)). Mass and
