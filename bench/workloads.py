@@ -41,7 +41,7 @@ from functools import lru_cache
 import numpy as np
 
 from reference_impl import Robot, geometry, singularity
-from reference_impl.geometry import collinear_axes, finite_limits, line_residual  # noqa: F401 (bench.workloads API)
+from reference_impl.geometry import collinear_axes, finite_limits
 from robots import SIDES, get_robot_spec
 
 from .robot_models import reference_robot

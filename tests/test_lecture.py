@@ -15,7 +15,7 @@ from bench.lecture import newton_vs_lm, report_section, run_lecture
 from bench.lecture import singular_postures as singular
 from bench.lecture._common import make_leg
 from bench.lecture.slides import lecture_figures
-from bench.workloads import line_residual
+from reference_impl.geometry import line_residual
 from robots import get_robot_spec, resolve_robot
 
 LECTURE_ROBOTS = ("textbook_biped", "op3")

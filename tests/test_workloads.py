@@ -8,11 +8,12 @@ import pytest
 from bench.lecture._common import make_leg
 from bench.workloads import (ALIGNED_AXES, FAMILIES, SIDES, SINGULAR_FAMILIES, START_POLICIES, TARGET_FAMILIES,
                              UNREACHABLE_FACTOR, WorkloadSpec, collinear_configurations,
-                             family_distance, frame_pose, generate, line_residual, nominal_configuration,
+                             family_distance, frame_pose, generate, nominal_configuration,
                              role_positions, straight_knee_angle,
                              random_configurations, reach_bound, reference_robot, rng_for, start_configurations,
                              target_side)
 from reference_impl import singularity
+from reference_impl.geometry import line_residual
 from robots import get_robot_spec, robot_names
 
 N = 12
