@@ -9,7 +9,7 @@ roll (x); each model axis is ± that axis and the angles carry the model's signs
 Kajita's IK_leg (Introduction to Humanoid Robotics, ch. 2), step by step as leg_branch
 computes it, with C the yaw axis at hip height and A the ankle point:
 
-    r  = Rᵀ (C − A)                                      hip-to-ankle vector, foot frame
+    r  = Rᵀ (C − A)                                      the hip seen from the ankle, foot frame
     q₇ = atan2(r_y, r_z)                                 ankle roll
     q₂ = atan2(e_y, e_x),  e = (n × e_z)/|n × e_z|,  n = R Rx(q₇)ᵀ e_y        hip yaw
     cos(q₅ − β) = (|u|² − |t|² − |s|²) / 2|t||s|,  u = Rx(q₇) Rᵀ (H − A)   knee (cosine rule)
@@ -136,16 +136,16 @@ def flip_by_pi(angle: float) -> float:
     return angle - np.pi if angle > 0 else angle + np.pi
 
 
-def leg_branch(geo: LegGeometry, T: np.ndarray, roll_flip: bool, yaw_flip: bool,
+def leg_branch(geo: LegGeometry, R: np.ndarray, A: np.ndarray, roll_flip: bool, yaw_flip: bool,
                knee_minus: bool) -> tuple[np.ndarray, bool]:
-    """One solution (q₂..q₇ in canonical signs, unwrapped) and whether it reaches T.
+    """One solution (q₂..q₇ in canonical signs, unwrapped) for the ankle pose R, A
+    (ankle_pose of the target), and whether it reaches the target.
 
     The steps of the module docstring, one line each. Unreachable (|cos| > 1): the
     cosine is clipped, the knee straight and the leg pointed at the target.
     """
-    R, A = ankle_pose(geo, T)
     C = geo.yaw_origin + [0.0, 0.0, geo.hip_height]
-    r = R.T @ (C - A)                                        # hip-to-ankle vector, foot frame
+    r = R.T @ (C - A)                                        # the hip seen from the ankle, foot frame
     q7 = np.arctan2(r[1], r[2])                              # ankle roll, taken into [−π/2, π/2]
     q7 = flip_by_pi(q7) if abs(q7) > np.pi / 2 else q7
     q7 = flip_by_pi(q7) if roll_flip else q7
@@ -174,9 +174,10 @@ def wrap(q):
 
 def leg_solutions(geo: LegGeometry, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """All N_BRANCHES solutions (8, 6) in model signs, wrapped, and (8,) reachable flags."""
+    R, A = ankle_pose(geo, T)
     solutions, reachable = np.empty((N_BRANCHES, 6)), np.empty(N_BRANCHES, dtype=bool)
     for b in range(N_BRANCHES):
-        q, reachable[b] = leg_branch(geo, T, roll_flip=bool(b & 4), yaw_flip=bool(b & 2), knee_minus=bool(b & 1))
+        q, reachable[b] = leg_branch(geo, R, A, roll_flip=bool(b & 4), yaw_flip=bool(b & 2), knee_minus=bool(b & 1))
         solutions[b] = wrap(q * geo.signs)
     return solutions, reachable
 
