@@ -18,12 +18,6 @@ SIDES = ("left", "right")
 ROBOTS = ("op3", "textbook_biped")
 
 
-@pytest.fixture(scope="module")
-def robots():
-    """Our own copies of the robots (the analytic module caches its own)."""
-    return {name: load_robot(get_robot_spec(name).urdf) for name in ROBOTS}
-
-
 def leg_targets(robot, name, side, n, seed):
     """(Q_leg (n, 6), sole poses (n, 4, 4)) for uniform random in-limit configurations."""
     spec = get_robot_spec(name)
@@ -58,11 +52,11 @@ def sole_errors(robot, name, side, q_leg, T):
 
 @pytest.mark.parametrize("name", ROBOTS)
 @pytest.mark.parametrize("side", SIDES)
-def test_round_trip_random_configurations(robots, name, side):
+def test_round_trip_random_configurations(lecture_robots, name, side):
     """For random in-limit targets the closed form succeeds, reaches each sole pose and recovers the angles."""
-    q_true, T = leg_targets(robots[name], name, side, 100, seed=2024)
+    q_true, T = leg_targets(lecture_robots[name], name, side, 100, seed=2024)
     out = solve_each(closed_form_leg(name, side), T)
-    position, rotation = sole_errors(robots[name], name, side, out.q, T)
+    position, rotation = sole_errors(lecture_robots[name], name, side, out.q, T)
     print(f"\n{name} {side}: round trip max {position.max():.2e} m, {rotation.max():.2e} rad; "
           f"branches used {np.bincount(out.branch, minlength=8).tolist()}")
     assert out.success.all() and out.converged.all() and out.within_limits.all()
@@ -86,15 +80,15 @@ def test_op3_branches_in_use():
 
 
 @pytest.mark.parametrize("name", ROBOTS)
-def test_every_branch_reaches_the_target(robots, name):
+def test_every_branch_reaches_the_target(lecture_robots, name):
     """All 8 solutions (in limits or not) are exact wherever they exist."""
-    _, T = leg_targets(robots[name], name, "right", 60, seed=8)
+    _, T = leg_targets(lecture_robots[name], name, "right", 60, seed=8)
     out = solve_each(closed_form_leg(name, "right"), T)
     found = 0
     for b in range(8):
         exists = np.isfinite(out.solutions[:, b]).all(1)
         found += exists.sum()
-        position, rotation = sole_errors(robots[name], name, "right", out.solutions[exists, b], T[exists])
+        position, rotation = sole_errors(lecture_robots[name], name, "right", out.solutions[exists, b], T[exists])
         assert position.max(initial=0) <= 1e-10 and rotation.max(initial=0) <= 1e-10, b
     assert found >= 4 * len(T)  # most targets have all 8; out-of-reach branches are NaN
 
@@ -130,11 +124,11 @@ def kajita_ik_leg(T_foot, hip, A=0.3, B=0.3):
 
 
 @pytest.mark.parametrize("side", SIDES)
-def test_textbook_equals_kajita_ik_leg(robots, side):
+def test_textbook_equals_kajita_ik_leg(lecture_robots, side):
     """On Kajita's own biped, his IK_leg's answer is one of our 8 solutions, and it is
     the one we return whenever his hip yaw is within ±π/2 (our first yaw branch;
     his q₂ = atan2(−R₁₂, R₂₂) takes the yaw with cos q₃ > 0 instead)."""
-    robot = robots["textbook_biped"]
+    robot = lecture_robots["textbook_biped"]
     _, T = leg_targets(robot, "textbook_biped", side, 150, seed=4)
     hip = np.array([0.0, 0.1 if side == "left" else -0.1, 0.0])
     out = solve_each(closed_form_leg("textbook_biped", side), T)

@@ -3,14 +3,8 @@
 import numpy as np
 import pytest
 
-from reference_impl import checks, load_robot
+from reference_impl import checks
 from reference_impl.ik_limits import InteriorLimits
-from robots import get_robot_spec
-
-
-@pytest.fixture(scope="module")
-def op3():
-    return load_robot(get_robot_spec("op3").urdf)
 
 
 def test_good_poses_pass_unchanged():
@@ -42,29 +36,29 @@ def test_bad_single_pose(target, match):
         checks.as_pose(target)
 
 
-def test_start_vector_forms(op3):
+def test_start_vector_forms(op3_robot):
     """None, a dict, a full vector and a route vector give the same full start vector."""
-    route = op3.route_joints("l_leg_end")
+    route = op3_robot.route_joints("l_leg_end")
     q_route = np.linspace(0.1, 0.6, len(route))
-    full = op3.joint_vector(dict(zip(route, q_route)))
-    np.testing.assert_array_equal(checks.start_vector(op3, "l_leg_end", q_route), full)
-    np.testing.assert_array_equal(checks.start_vector(op3, "l_leg_end", dict(zip(route, q_route))), full)
-    np.testing.assert_array_equal(checks.start_vector(op3, "l_leg_end", full), full)
-    np.testing.assert_array_equal(checks.start_vector(op3, "l_leg_end", None), op3.joint_angles())
-    with pytest.raises(ValueError, match=rf"q0 has shape \(4,\); expected {op3.dof} angles .* or 6"):
-        checks.start_vector(op3, "l_leg_end", np.zeros(4))
+    full = op3_robot.joint_vector(dict(zip(route, q_route)))
+    np.testing.assert_array_equal(checks.start_vector(op3_robot, "l_leg_end", q_route), full)
+    np.testing.assert_array_equal(checks.start_vector(op3_robot, "l_leg_end", dict(zip(route, q_route))), full)
+    np.testing.assert_array_equal(checks.start_vector(op3_robot, "l_leg_end", full), full)
+    np.testing.assert_array_equal(checks.start_vector(op3_robot, "l_leg_end", None), op3_robot.joint_angles())
+    with pytest.raises(ValueError, match=rf"q0 has shape \(4,\); expected {op3_robot.dof} angles .* or 6"):
+        checks.start_vector(op3_robot, "l_leg_end", np.zeros(4))
     with pytest.raises(ValueError, match="q0 has not numeric"):
-        checks.start_vector(op3, "l_leg_end", ["a"] * 6)
+        checks.start_vector(op3_robot, "l_leg_end", ["a"] * 6)
 
 
-def test_joint_batch(op3):
-    assert checks.as_joint_batch(op3, np.zeros((2, op3.dof))).shape == (2, op3.dof)
-    Q = np.zeros((2, op3.dof))
+def test_joint_batch(op3_robot):
+    assert checks.as_joint_batch(op3_robot, np.zeros((2, op3_robot.dof))).shape == (2, op3_robot.dof)
+    Q = np.zeros((2, op3_robot.dof))
     Q[1, 3] = np.inf
-    with pytest.raises(ValueError, match=rf"Q\[1\] joint '{op3.joint_names[3]}' is not finite"):
-        checks.as_joint_batch(op3, Q)
-    with pytest.raises(ValueError, match=rf"shape \(N, {op3.dof}\)"):
-        checks.as_joint_batch(op3, np.zeros(op3.dof))
+    with pytest.raises(ValueError, match=rf"Q\[1\] joint '{op3_robot.joint_names[3]}' is not finite"):
+        checks.as_joint_batch(op3_robot, Q)
+    with pytest.raises(ValueError, match=rf"shape \(N, {op3_robot.dof}\)"):
+        checks.as_joint_batch(op3_robot, np.zeros(op3_robot.dof))
 
 
 def test_loop_settings_weights_and_limits_policy():

@@ -3,33 +3,28 @@
 import numpy as np
 import pytest
 
-from reference_impl import geometry, load_robot
+from reference_impl import geometry
 from robots import get_robot_spec
 
 ROBOTS = ("op3", "textbook_biped")
-
-
-@pytest.fixture(scope="module")
-def robots():
-    return {name: load_robot(get_robot_spec(name).urdf) for name in ROBOTS}
 
 
 def foot_positions(robot, Q, foot):
     return robot.forward_kinematics_batch(Q)[:, robot.link_index(foot), :3, 3]
 
 
-def test_typical_link_length_is_the_longest_offset(robots):
+def test_typical_link_length_is_the_longest_offset(lecture_robots):
     """The OP3 thigh and Kajita's 0.3 m links; 1 m for a route of zero offsets."""
-    assert geometry.typical_link_length(robots["op3"], "l_leg_end") == pytest.approx(0.11015, abs=1e-15)
-    assert geometry.typical_link_length(robots["textbook_biped"], "l_foot") == pytest.approx(0.3, abs=1e-15)
-    root = robots["op3"].root_link
-    assert geometry.typical_link_length(robots["op3"], root) == 1.0
+    assert geometry.typical_link_length(lecture_robots["op3"], "l_leg_end") == pytest.approx(0.11015, abs=1e-15)
+    assert geometry.typical_link_length(lecture_robots["textbook_biped"], "l_foot") == pytest.approx(0.3, abs=1e-15)
+    root = lecture_robots["op3"].root_link
+    assert geometry.typical_link_length(lecture_robots["op3"], root) == 1.0
 
 
 @pytest.mark.parametrize("name", ROBOTS)
-def test_reach_bound_bounds_every_reachable_foot(robots, name):
+def test_reach_bound_bounds_every_reachable_foot(lecture_robots, name):
     """The bound is a true bound (triangle inequality), and not absurdly loose; the robot's state is untouched."""
-    robot, spec = robots[name], get_robot_spec(name)
+    robot, spec = lecture_robots[name], get_robot_spec(name)
     lower, upper = geometry.finite_limits(robot)
     Q = np.random.default_rng(1).uniform(lower, upper, (300, robot.dof))
     before = robot.joint_angles()
@@ -43,9 +38,9 @@ def test_reach_bound_bounds_every_reachable_foot(robots, name):
 
 
 @pytest.mark.parametrize("name", ROBOTS)
-def test_straight_knee_is_where_the_leg_is_longest(robots, name):
+def test_straight_knee_is_where_the_leg_is_longest(lecture_robots, name):
     """Both registered legs are straight at knee = 0; a knee whose limits exclude it has none."""
-    robot, spec = robots[name], get_robot_spec(name)
+    robot, spec = lecture_robots[name], get_robot_spec(name)
     joints, knee, foot = spec.leg_joints["left"], spec.knee_joints["left"], spec.feet["left"]
     assert geometry.straight_knee_angle(robot, joints, knee, foot) == pytest.approx(0.0, abs=1e-6)
     link = robot.link(robot.joint_link(knee))
@@ -57,9 +52,9 @@ def test_straight_knee_is_where_the_leg_is_longest(robots, name):
         link.q_min, link.q_max = saved
 
 
-def test_line_residual_derivative_matches_finite_differences(robots):
+def test_line_residual_derivative_matches_finite_differences(lecture_robots):
     """∂r/∂q of line_residual against central differences over the joints between the two axes."""
-    robot, spec = robots["op3"], get_robot_spec("op3")
+    robot, spec = lecture_robots["op3"], get_robot_spec("op3")
     joints, roles = spec.leg_joints["left"], (1, 5)  # hip roll, ankle roll
     q = np.random.default_rng(3).uniform(-0.5, 0.5, robot.dof)
     r, dr = geometry.line_residual(robot, joints, q[None], roles)
@@ -73,9 +68,9 @@ def test_line_residual_derivative_matches_finite_differences(robots):
         np.testing.assert_allclose(dr[0, :, n], (plus - minus)[0] / (2 * h), atol=1e-8)
 
 
-def test_collinear_axes_respects_the_limits_and_reports_failures(robots):
+def test_collinear_axes_respects_the_limits_and_reports_failures(lecture_robots):
     """collinear_axes keeps every iterate in limits, reports which starts converged, moves only its joints."""
-    robot, spec = robots["op3"], get_robot_spec("op3")
+    robot, spec = lecture_robots["op3"], get_robot_spec("op3")
     joints, roles = spec.leg_joints["left"], (1, 5)  # hip roll, ankle roll
     lower, upper = geometry.finite_limits(robot)
     starts = np.random.default_rng(2).uniform(lower, upper, (200, robot.dof))
@@ -89,7 +84,7 @@ def test_collinear_axes_respects_the_limits_and_reports_failures(robots):
     np.testing.assert_array_equal(Q[:, untouched], starts[:, untouched])
 
 
-def test_min_norm_steps_is_lstsq(robots):
+def test_min_norm_steps_is_lstsq(lecture_robots):
     """The stacked SVD solve equals numpy.linalg.lstsq row by row, rank-deficient stacks included."""
     rng = np.random.default_rng(4)
     A = rng.normal(size=(5, 6, 3))

@@ -16,30 +16,25 @@ NEWTON_STEP = 0.5  # η; see test_newton_and_lm_reach_99_percent
 
 
 @pytest.fixture(scope="module")
-def op3():
-    return load_robot(OP3.urdf)
-
-
-@pytest.fixture(scope="module")
-def targets(op3):
+def targets(op3_robot):
     """1 000 (side, sole pose) pairs: FK of seeded uniform random in-limit configurations."""
-    lower, upper = op3.joint_limits
-    Q = np.random.default_rng(SEED).uniform(lower, upper, (N_CONFIGS, op3.dof))
-    T = op3.forward_kinematics_batch(Q)
-    return [(side, T[n, op3.link_index(OP3.feet[side])]) for side in ("left", "right")
+    lower, upper = op3_robot.joint_limits
+    Q = np.random.default_rng(SEED).uniform(lower, upper, (N_CONFIGS, op3_robot.dof))
+    T = op3_robot.forward_kinematics_batch(Q)
+    return [(side, T[n, op3_robot.link_index(OP3.feet[side])]) for side in ("left", "right")
             for n in range(N_CONFIGS)]
 
 
 @pytest.fixture(scope="module")
-def nominal(op3):
-    return op3.joint_vector(dict(OP3.nominal_posture))
+def nominal(op3_robot):
+    return op3_robot.joint_vector(dict(OP3.nominal_posture))
 
 
 @pytest.fixture(scope="module")
-def solved(op3, targets, nominal):
+def solved(op3_robot, targets, nominal):
     """Newton (η = 0.5) and LM (default W_E, w̄) from the nominal posture on every target."""
     runs = {"newton": {"step": NEWTON_STEP}, "lm": {}}
-    return {method: [solve_ik(op3, OP3.feet[side], T, method=method, q0=nominal, **options)
+    return {method: [solve_ik(op3_robot, OP3.feet[side], T, method=method, q0=nominal, **options)
                      for side, T in targets]
             for method, options in runs.items()}
 
@@ -106,56 +101,56 @@ def sole_target(robot, side, q):
 
 
 @pytest.mark.parametrize("method, max_iterations", [("newton", 6), ("lm", 10), ("dls", 10)])
-def test_local_convergence(op3, nominal, method, max_iterations):
+def test_local_convergence(op3_robot, nominal, method, max_iterations):
     """From 0.05 rad away each method converges fast (Newton: quadratically)."""
-    q_goal = nominal + np.random.default_rng(3).uniform(-0.05, 0.05, op3.dof)
-    res = solve_ik(op3, "r_leg_end", sole_target(op3, "right", q_goal), method=method, q0=nominal)
+    q_goal = nominal + np.random.default_rng(3).uniform(-0.05, 0.05, op3_robot.dof)
+    res = solve_ik(op3_robot, "r_leg_end", sole_target(op3_robot, "right", q_goal), method=method, q0=nominal)
     assert res.success and res.iterations <= max_iterations, res
-    columns = [op3.joint_index(j) for j in res.q]
+    columns = [op3_robot.joint_index(j) for j in res.q]
     np.testing.assert_allclose(list(res.q.values()), q_goal[columns], atol=1e-9)
 
 
-def test_robot_is_left_at_the_solution(op3, nominal):
+def test_robot_is_left_at_the_solution(op3_robot, nominal):
     """The solver leaves the robot at the returned q with FK current; the other leg untouched."""
     q_goal = nominal + 0.1
-    target = sole_target(op3, "left", q_goal)
-    res = solve_ik(op3, "l_leg_end", target, q0=nominal)
+    target = sole_target(op3_robot, "left", q_goal)
+    res = solve_ik(op3_robot, "l_leg_end", target, q0=nominal)
     assert res.success
-    np.testing.assert_array_equal([op3.joint_angles()[op3.joint_index(j)] for j in res.q],
+    np.testing.assert_array_equal([op3_robot.joint_angles()[op3_robot.joint_index(j)] for j in res.q],
                                   list(res.q.values()))
-    np.testing.assert_allclose(op3.transform("l_leg_end"), target, atol=1e-10)
-    np.testing.assert_array_equal(op3.joint_angles()[6:], nominal[6:])  # right leg untouched
+    np.testing.assert_allclose(op3_robot.transform("l_leg_end"), target, atol=1e-10)
+    np.testing.assert_array_equal(op3_robot.joint_angles()[6:], nominal[6:])  # right leg untouched
 
 
-def test_q0_forms_agree(op3, nominal):
+def test_q0_forms_agree(op3_robot, nominal):
     """q0 as a full array, a dict, a route-order array or None (current state) gives the same answer."""
-    target = sole_target(op3, "left", nominal + 0.1)
-    route = op3.route_joints("l_leg_end")
-    forms = [nominal, {j: nominal[op3.joint_index(j)] for j in route},
-             nominal[[op3.joint_index(j) for j in route]]]
-    answers = [solve_ik(op3, "l_leg_end", target, q0=q0).q for q0 in forms]
-    op3.set_joint_angles(nominal)
-    answers.append(solve_ik(op3, "l_leg_end", target).q)  # q0=None: the current state
+    target = sole_target(op3_robot, "left", nominal + 0.1)
+    route = op3_robot.route_joints("l_leg_end")
+    forms = [nominal, {j: nominal[op3_robot.joint_index(j)] for j in route},
+             nominal[[op3_robot.joint_index(j) for j in route]]]
+    answers = [solve_ik(op3_robot, "l_leg_end", target, q0=q0).q for q0 in forms]
+    op3_robot.set_joint_angles(nominal)
+    answers.append(solve_ik(op3_robot, "l_leg_end", target).q)  # q0=None: the current state
     for q in answers[1:]:
         assert q == answers[0]
 
 
-def test_full_turns_are_wrapped(op3, nominal):
+def test_full_turns_are_wrapped(op3_robot, nominal):
     """q0 two turns away from a solution: converged at once, angle reported in range."""
     q_goal = nominal.copy()
-    target = sole_target(op3, "left", q_goal)
+    target = sole_target(op3_robot, "left", q_goal)
     q0 = q_goal.copy()
-    q0[op3.joint_index("l_hip_yaw")] += 4 * np.pi
-    res = solve_ik(op3, "l_leg_end", target, q0=q0)
+    q0[op3_robot.joint_index("l_hip_yaw")] += 4 * np.pi
+    res = solve_ik(op3_robot, "l_leg_end", target, q0=q0)
     assert res.iterations == 0 and res.success
-    assert res.q["l_hip_yaw"] == pytest.approx(q_goal[op3.joint_index("l_hip_yaw")], abs=1e-12)
+    assert res.q["l_hip_yaw"] == pytest.approx(q_goal[op3_robot.joint_index("l_hip_yaw")], abs=1e-12)
 
 
-def test_out_of_limits_solution_is_no_success(op3):
+def test_out_of_limits_solution_is_no_success(op3_robot):
     """The lecture's limit check: a pose reached only with the knee beyond 0.7π."""
-    q = np.zeros(op3.dof)
-    q[op3.joint_index("l_knee")] = 2.5  # limit 2.199
-    res = solve_ik(op3, "l_leg_end", sole_target(op3, "left", q), q0=q)
+    q = np.zeros(op3_robot.dof)
+    q[op3_robot.joint_index("l_knee")] = 2.5  # limit 2.199
+    res = solve_ik(op3_robot, "l_leg_end", sole_target(op3_robot, "left", q), q0=q)
     assert res.converged and not res.within_limits and not res.success
     assert "l_knee" in res.message
 
@@ -166,22 +161,22 @@ def test_lm_weights_from_geometry():
     W_E, w_bar = lm_weights(biped, "l_foot")
     np.testing.assert_allclose(np.diag(W_E), [1 / 0.3] * 3 + [1 / (2 * np.pi)] * 3)
     assert w_bar == pytest.approx(LM_KAPPA / 0.3 * 0.3**2)
-    op3 = load_robot(OP3.urdf)
-    W_E, w_bar = lm_weights(op3, "l_leg_end")
+    op3_robot = load_robot(OP3.urdf)
+    W_E, w_bar = lm_weights(op3_robot, "l_leg_end")
     s = 0.11015 / KAJITA_LINK  # the thigh
     np.testing.assert_allclose(np.diag(W_E), [1 / 0.3] * 3 + [s**2 / (2 * np.pi)] * 3)
     assert w_bar == pytest.approx(LM_KAPPA / 0.3 * 0.11015**2)
-    assert dls_damping(op3, "l_leg_end") == pytest.approx(1e-3 * 0.11015)
+    assert dls_damping(op3_robot, "l_leg_end") == pytest.approx(1e-3 * 0.11015)
 
 
-def test_options_override_defaults(op3, nominal):
+def test_options_override_defaults(op3_robot, nominal):
     """W_E, w_bar and damping options replace the defaults (and change the iterations)."""
-    target = sole_target(op3, "left", nominal + 0.2)
-    kajita = solve_ik(op3, "l_leg_end", target, method="lm", q0=nominal,
+    target = sole_target(op3_robot, "left", nominal + 0.2)
+    kajita = solve_ik(op3_robot, "l_leg_end", target, method="lm", q0=nominal,
                       W_E=[1 / 0.3] * 3 + [1 / (2 * np.pi)] * 3, w_bar=0.002)
-    default = solve_ik(op3, "l_leg_end", target, method="lm", q0=nominal)
+    default = solve_ik(op3_robot, "l_leg_end", target, method="lm", q0=nominal)
     assert default.success and kajita.iterations > default.iterations
-    slow = solve_ik(op3, "l_leg_end", target, method="dls", q0=nominal, damping=0.5)
+    slow = solve_ik(op3_robot, "l_leg_end", target, method="dls", q0=nominal, damping=0.5)
     assert not slow.converged and "not converged" in slow.message
 
 
@@ -194,58 +189,58 @@ def test_options_override_defaults(op3, nominal):
     (np.eye(3), "4×4"),
     ("pose", "4×4"),
 ])
-def test_bad_target(op3, target, match):
+def test_bad_target(op3_robot, target, match):
     """A non-finite, non-orthonormal, reflecting, badly shaped target is a ValueError naming the problem."""
     with pytest.raises(ValueError, match=match):
-        solve_ik(op3, "l_leg_end", target)
+        solve_ik(op3_robot, "l_leg_end", target)
 
 
-def test_bad_link_method_options_and_q0(op3):
+def test_bad_link_method_options_and_q0(op3_robot):
     """An unknown link, method or option, a bad q0, W_E or max_iter is a ValueError naming it."""
     T = np.eye(4)
     with pytest.raises(ValueError, match="unknown link 'l_toe'"):
-        solve_ik(op3, "l_toe", T)
+        solve_ik(op3_robot, "l_toe", T)
     with pytest.raises(ValueError, match="no movable joint"):
-        solve_ik(op3, "body_link", T)
+        solve_ik(op3_robot, "body_link", T)
     with pytest.raises(ValueError, match="unknown IK method 'gauss'"):
-        solve_ik(op3, "l_leg_end", T, method="gauss")
+        solve_ik(op3_robot, "l_leg_end", T, method="gauss")
     with pytest.raises(ValueError, match="unknown option.*damping.*accepted: W_E, w_bar"):
-        solve_ik(op3, "l_leg_end", T, method="lm", damping=0.1)
+        solve_ik(op3_robot, "l_leg_end", T, method="lm", damping=0.1)
     with pytest.raises(ValueError, match="expected 12 angles .* or 6 .*route_joints"):
-        solve_ik(op3, "l_leg_end", T, q0=np.zeros(5))
+        solve_ik(op3_robot, "l_leg_end", T, q0=np.zeros(5))
     with pytest.raises(ValueError, match="expected 12"):
-        solve_ik(op3, "l_leg_end", T, q0=np.zeros((2, 6)))
+        solve_ik(op3_robot, "l_leg_end", T, q0=np.zeros((2, 6)))
     with pytest.raises(ValueError, match="not finite"):
-        solve_ik(op3, "l_leg_end", T, q0=[0.0] * 5 + [np.nan])
+        solve_ik(op3_robot, "l_leg_end", T, q0=[0.0] * 5 + [np.nan])
     with pytest.raises(ValueError, match="unknown joint 'l_ankle'"):
-        solve_ik(op3, "l_leg_end", T, q0={"l_ankle": 0.0})
+        solve_ik(op3_robot, "l_leg_end", T, q0={"l_ankle": 0.0})
     with pytest.raises(ValueError, match="W_E must be"):
-        solve_ik(op3, "l_leg_end", T, method="lm", W_E=np.eye(3))
+        solve_ik(op3_robot, "l_leg_end", T, method="lm", W_E=np.eye(3))
     with pytest.raises(ValueError, match="max_iter"):
-        solve_ik(op3, "l_leg_end", T, max_iter=-1)
+        solve_ik(op3_robot, "l_leg_end", T, max_iter=-1)
 
 
-def test_singular_jjt_is_a_failure_not_an_exception(op3):
+def test_singular_jjt_is_a_failure_not_an_exception(op3_robot):
     """The hip-yaw link's origin is on its own axis: J = [0; a], JJᵀ exactly singular."""
-    op3.set_joint_angles(np.zeros(op3.dof))
+    op3_robot.set_joint_angles(np.zeros(op3_robot.dof))
     target = np.eye(4)
     target[:3, 3] = [0.0, 0.035, 0.0]
     target[:3, :3] = [[0.6, -0.8, 0], [0.8, 0.6, 0], [0, 0, 1]]  # yaw 0.927 rad
-    res = solve_ik(op3, "l_hip_yaw_link", target)
+    res = solve_ik(op3_robot, "l_hip_yaw_link", target)
     assert not res.success and not res.converged and "singular" in res.message
-    assert np.isfinite(op3.joint_angles()).all()
+    assert np.isfinite(op3_robot.joint_angles()).all()
     # LM and DLS are damped: they solve the same problem.
     for method in ("lm", "dls"):
-        res = solve_ik(op3, "l_hip_yaw_link", target, method=method, q0=np.zeros(op3.dof))
+        res = solve_ik(op3_robot, "l_hip_yaw_link", target, method=method, q0=np.zeros(op3_robot.dof))
         assert res.success and res.q["l_hip_yaw"] == pytest.approx(-np.arctan2(0.8, 0.6))
 
 
-def test_non_finite_step_is_a_failure_not_an_exception(op3, nominal):
+def test_non_finite_step_is_a_failure_not_an_exception(op3_robot, nominal):
     """A non-finite step ends the solve as a failure at the last finite iterate."""
-    target = sole_target(op3, "left", nominal + 0.2)
-    res = solve_ik(op3, "l_leg_end", target, method="newton", q0=nominal, step=np.inf)
+    target = sole_target(op3_robot, "left", nominal + 0.2)
+    res = solve_ik(op3_robot, "l_leg_end", target, method="newton", q0=nominal, step=np.inf)
     assert not res.success and not res.converged and "non-finite" in res.message
-    np.testing.assert_array_equal(op3.joint_angles(), nominal)  # the last finite iterate
+    np.testing.assert_array_equal(op3_robot.joint_angles(), nominal)  # the last finite iterate
 
 
 # -- peers: each solves 20 of the targets with a minimal local IK loop ------------------------
@@ -350,7 +345,7 @@ PEERS = [
 
 
 @pytest.mark.parametrize("solve, fk_tol, at_least", PEERS, ids=["pinocchio", "placo", "pytorch_kinematics"])
-def test_peers_agree_with_the_reference(op3, sample, solve, fk_tol, at_least):
+def test_peers_agree_with_the_reference(op3_robot, sample, solve, fk_tol, at_least):
     """Each peer solves the same targets from the nominal posture; where it converges its
     pose equals the reference solution's FK, and our FK at its angles equals its FK."""
     nominal = {j: OP3.nominal_posture[j] for j in OP3.leg_joints["left"]}
@@ -360,14 +355,14 @@ def test_peers_agree_with_the_reference(op3, sample, solve, fk_tol, at_least):
     converged = [n for n, (ok, _, _) in enumerate(answers) if ok]
     print(f"\n{solve.__name__}: {len(converged)}/{len(sample)} converged")
     assert len(converged) >= at_least
-    Q = np.zeros((len(sample), op3.dof))
-    Q[:, [op3.joint_index(j) for j in OP3.leg_joints["left"]]] = reference.q
-    reference_poses = op3.forward_kinematics_batch(Q)[:, op3.link_index(FOOT)]
+    Q = np.zeros((len(sample), op3_robot.dof))
+    Q[:, [op3_robot.joint_index(j) for j in OP3.leg_joints["left"]]] = reference.q
+    reference_poses = op3_robot.forward_kinematics_batch(Q)[:, op3_robot.link_index(FOOT)]
     worst_fk = worst_pose = 0.0
     for n in converged:
         _, pose, q = answers[n]
         worst_pose = max(worst_pose, np.abs(pose - reference_poses[n]).max())
-        worst_fk = max(worst_fk, np.abs(reference_pose(op3, q) - pose).max())
+        worst_fk = max(worst_fk, np.abs(reference_pose(op3_robot, q) - pose).max())
     print(f"  peer pose vs reference pose {worst_pose:.1e}, our FK at peer q vs peer FK {worst_fk:.1e}")
     assert worst_pose <= max(1e-9, fk_tol) and worst_fk <= fk_tol
 
