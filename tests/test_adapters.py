@@ -237,6 +237,8 @@ def test_ik_reaches_fk_targets(name, method, op3, ik_problem):
     ref, Q, q0 = ik_problem
     adapter = get(name, op3)
     if method not in adapter.ik_methods:
+        # the suite's own adapters always have their methods on the OP3: losing one fails
+        assert not name.startswith("reference"), f"{name} lost its {method!r} IK ({adapter.ik_methods})"
         pytest.skip(f"{name}: no {method!r} IK here ({adapter.ik_methods})")
     settings = IKSettings()
     successes = []
