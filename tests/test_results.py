@@ -14,7 +14,7 @@ import pytest
 from bench import results
 from bench.results import (SUMMARY_COLUMNS, atomic_write_text, metadata_path, read_metadata, read_table,
                            run_metadata, summary_frame, summary_row, validate_summary, write_summary, write_table)
-from bench.timing_results import HEADLINE_METRIC, timing_frame
+from bench.measure.timing_results import HEADLINE_METRIC, timing_frame
 
 ROW = dict(library="lib", library_version="1.0", robot="op3", operation="fk", metric="time_median", unit="s")
 

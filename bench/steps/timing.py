@@ -13,7 +13,7 @@ def run_step(ctx: RunContext) -> list[Path]:
     from ..results import atomic_write_text, write_summary
     from ..threads import THREADS
     from ..timing.config import ENV_VAR, TimingConfig
-    from ..timing_results import load_timing, machine_info, timing_frame
+    from ..measure.timing_results import load_timing, machine_info, timing_frame
 
     work = ctx.out / ".tmp-timing"
     work.mkdir(parents=True, exist_ok=True)

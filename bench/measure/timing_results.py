@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .results import STATUS_OK, adapter_library_version, summary_frame, summary_row
+from ..results import STATUS_OK, adapter_library_version, summary_frame, summary_row
 
 PER_CALL_STATS = ("median", "iqr", "min", "mean", "stddev")
 HEADLINE_METRIC = "time_per_config_median"

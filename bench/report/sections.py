@@ -1,16 +1,11 @@
-"""results/REPORT.md and its plots, generated from the CSVs (never hand-edited).
+"""The report's sections, each a function of the loaded Results returning markdown.
 
-Order: the answer (per robot, one summary table: bench/report_summary.py);
-one section per robot (its summary, conformance, timing, IK tables and
-plots); the sections of EXTRA_SECTIONS (the lecture's, the fast paths');
-known library issues (derived from the data, and bench/adapters/known_issues.toml);
-how the IK numbers are made; machine and versions. Robots and libraries are
-whatever the CSVs hold. Every time is in µs: per call for single calls and IK
-solves, per configuration (call time / N) for batched calls.
-
-A section that cannot be built says so in the report and makes write_report
-raise ReportError (the report step fails); a section module that cannot be
-imported is an ImportError.
+The per-robot detail (conformance, timing, IK tables and plots) comes after the
+summary (bench/report/summary.py); then the known library issues (derived from
+the data, and bench/adapters/known_issues.toml), how the IK numbers are made,
+what each library was given, the machine and versions. Every time is in µs:
+per call for single calls and IK solves, per configuration (call time / N) for
+batched calls. No table has more than markdown.MAX_COLUMNS columns.
 """
 
 from __future__ import annotations
@@ -24,23 +19,13 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..adapters import known_issues
+from ..results import MACHINE_COLUMN, STATUS_OK, atomic_write_bytes
+from ..tables import TABLES
 from . import plots
-from .adapters import known_issues
-from .report_data import (MISSING, NEAR_SINGULAR, UNREACHABLE, Results, conformance_baseline, fmt_pct, fmt_sci,
-                          fmt_us, is_near_singular, load_results, markdown, position_only, short_status)
-from .report_summary import summary_markdown
-from .results import MACHINE_COLUMN, STATUS_OK, atomic_write_bytes, atomic_write_text
-
-# Sections other modules contribute: "module:function(out_dir) -> markdown". One line per section.
-EXTRA_SECTIONS = (
-    "bench.scaling:report_section",
-    "bench.lecture:report_section",
-    "bench.fast_targets:report_section",
-)
-
-
-class ReportError(RuntimeError):
-    """Some report sections could not be built (REPORT.md says which and why)."""
+from .data import (MISSING, NEAR_SINGULAR, UNREACHABLE, Results, conformance_baseline, fmt_pct, fmt_sci, fmt_us,
+                   is_multi_start, is_near_singular, markdown, position_only, settings_used, short_status)
+from .summary import summary_markdown
 
 
 def fmt_time(seconds: float) -> str:
@@ -73,9 +58,11 @@ def header(results: Results) -> str:
 def answer_section(results: Results) -> str:
     """## Summary: every robot's table, before any detail."""
     lines = ["## Summary", "",
-             "Per robot, one row per library: correctness against the reference, speed per call and per "
-             "configuration, IK success and time. Cells without a number say why (not run, not supported, "
-             "not installed, the library's error).", ""]
+             "Per robot: three sentences generated from the CSVs (the most accurate library, the fastest FK "
+             "and Jacobian, the most reliable IK, one-start and multi-start apart), then two compact tables, one "
+             "row per library. A cell without a number says why, or points to a numbered note under its table; "
+             "a library whose every cell has the same reason is named once under the table. The per-library "
+             "detail follows the summaries.", ""]
     for robot in results.robots():
         lines += [summary_markdown(results, robot)]
     return "\n".join(lines)
@@ -108,12 +95,27 @@ def conformance_section(results: Results, robot: str) -> str:
     versus["library"] = np.where(versus["library_a"] == baseline, versus["library_b"], versus["library_a"])
     lines += [markdown(versus.pivot_table(index="library", columns="quantity", values="cell", aggfunc="first",
                                           sort=False)), ""]
-    position = part[part["quantity"] == "position"]
-    matrix = pd.DataFrame(MISSING, index=names, columns=names)
-    for a, b, value in zip(position["library_a"], position["library_b"], position["cell"]):
-        matrix.loc[a, b] = matrix.loc[b, a] = value
-    lines += ["Every pair, largest position deviation [m]:", "", markdown(matrix), ""]
+    lines += [worst_partner_text(part, names), ""]
     return "\n".join(lines)
+
+
+def worst_partner_text(part: pd.DataFrame, names: list[str]) -> str:
+    """Every pair's largest position deviation, as one row per library: the library it differs from most
+    (a 15 × 15 matrix does not fit a screen)."""
+    position = part[(part["quantity"] == "position") & np.isfinite(part["value"])]
+    if position.empty:
+        return "No pair has a position deviation."
+    rows = {}
+    for name in names:
+        mine = position[(position["library_a"] == name) | (position["library_b"] == name)]
+        if mine.empty:
+            continue
+        worst = mine.loc[mine["value"].idxmax()]
+        other = worst["library_b"] if worst["library_a"] == name else worst["library_a"]
+        rows[name] = {"differs most from": other, "by [m]": fmt_sci(worst["value"]), "pairs": len(mine)}
+    frame = pd.DataFrame.from_dict(rows, orient="index").rename_axis("library")
+    return "\n".join(["Every pair compared: per library, the one it differs from most in position [m]:", "",
+                      markdown(frame)])
 
 
 # -- timing --------------------------------------------------------------------------------
@@ -156,10 +158,12 @@ def timing_section(results: Results, robot: str, colors: dict) -> str:
                   markdown(ik.pivot_table(index=[*rows, "method"], columns="operation", values="cell",
                                           aggfunc="first", sort=False).join(_ik_notes(part)).reset_index(),
                            index=False), ""]
-    batch = cells[cells["operation"].isin(["fk_batch", "fk_tree_batch", "jacobian_batch"])].copy()
-    if not batch.empty:
-        batch["case"] = [f"{op.removesuffix('_batch')} N={n}" for op, n in zip(batch["operation"], batch["setting"])]
-        lines += ["Batched [µs per configuration]:", "",
+    for operation in ("fk_batch", "fk_tree_batch", "jacobian_batch"):
+        batch = cells[cells["operation"] == operation].copy()
+        if batch.empty:
+            continue
+        batch["case"] = [f"N={n}" for n in batch["setting"]]
+        lines += [f"Batched {operation.removesuffix('_batch')} [µs per configuration]:", "",
                   markdown(batch.pivot_table(index=rows, columns="case", values="cell", aggfunc="first",
                                              sort=False)), ""]
     lines += _figure(results.out, plot_name("timing_batch", robot), plots.timing_vs_batch(timing, robot, colors),
@@ -216,17 +220,19 @@ def _ik_notes(part: pd.DataFrame) -> pd.Series:
 # -- IK ------------------------------------------------------------------------------------
 
 
-IK_COLUMNS = {  # metric -> (column title, formatter)
-    "batch_size_median": ("targets per call", lambda v: MISSING if not np.isfinite(v) else f"{v:.0f}"),
+# Two tables per workload, each at most 8 columns: what came out, and how good the answers were.
+OUTCOME_COLUMNS = {  # metric -> (column title, formatter)
     "success_rate": ("success %", fmt_pct),
-    "flag_agreement": ("flag right %", fmt_pct),
-    "flag_false_success": ("false success %", fmt_pct),
     "time_median": ("median [µs]", fmt_us),
     "time_p95": ("p95 [µs]", fmt_us),
-    "time_sgm_normalized": ("SGM ×best", lambda v: MISSING if not np.isfinite(v) else f"{v:.2f}"),
     "limit_violation_rate": ("limits violated %", fmt_pct),
+}
+ANSWER_COLUMNS = {
+    "flag_agreement": ("flag right %", fmt_pct),
+    "flag_false_success": ("false success %", fmt_pct),
     "position_error_p95": ("pos err p95 [m]", fmt_sci),
     "rotation_error_p95": ("rot err p95 [rad]", fmt_sci),
+    "time_sgm_normalized": ("SGM ×best", lambda v: MISSING if not np.isfinite(v) else f"{v:.2f}"),
 }
 FAILURE_PREFIX = "failure_"
 NUMBER = re.compile(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?", re.IGNORECASE)
@@ -261,30 +267,31 @@ def _top_messages(messages: pd.DataFrame, limit: int = 2) -> str:
     return "; ".join(shown) + (f"; {rest} with {len(grouped) - limit} other messages" if rest else "")
 
 
-def ik_section(results: Results, robot: str, colors: dict, messages: pd.DataFrame) -> str:
+def ik_section(results: Results, robot: str, colors: dict) -> str:
     summary = results.summary
     mine, why = _robot_rows(summary, robot, "ik", "ik_summary.csv")
     lines = [f"### {robot}: inverse kinematics", ""]
     if mine is None:
         return "\n".join(lines + [why])
-    said = ("'library says': the library's own messages on the failed solves" if results.runs is not None
-            else "the libraries' own messages are in the per-solve table (ik_runs.csv or ik_runs.csv.gz), "
-                 "which this folder does not hold")
-    lines += ["Definitions and settings: *How the IK numbers are made* below. Times: µs per solve. 'failures': "
-              f"the suite's verdict per kind (% of solves); {said}.", ""]
+    lines += ["Definitions and settings: *How the IK numbers are made* and *What each library was given* below. "
+              "Times: µs per solve. 'failures': the suite's verdict per kind (% of solves); the libraries' own "
+              "messages on failed solves are under *Known library issues*. A method marked '(batch n)' got n "
+              "targets per call from its native batch solver; '(multi-start)' restarts inside one solve.", ""]
     not_run = mine[(mine["status"] != STATUS_OK) & (mine["workload"] == "")]
     if not not_run.empty:
         lines += ["Not run: " + "; ".join(f"{r.library}: {short_status(r.status, 200)}"
                                           for r in not_run.drop_duplicates("library").itertuples()), ""]
-    ran = mine[mine["workload"] != ""]
+    absent = mine[(mine["status"] != STATUS_OK) & (mine["workload"] != "") & (mine["setting"] == "")]
+    for status, group in absent.groupby("status", sort=False):
+        lines += [f"Not applicable on {robot}: {', '.join(dict.fromkeys(group['workload']))} targets "
+                  f"({short_status(status, 200)}).", ""]
+    ran = mine[(mine["workload"] != "") & (mine["setting"] != "")]
     rotation = "position only" if position_only(results, robot) else None
     for profile, part in ran.groupby("setting", sort=False):
         for workload, group in part.groupby("workload", sort=False):
-            where = messages[(messages["robot"] == robot) & (messages["profile"] == profile)
-                             & (messages["workload"] == workload)]
+            outcome, answers = _ik_tables(group, rotation)
             lines += [f"#### {robot}, {profile} tolerances, {workload} targets", "",
-                      markdown(_ik_table(group, where if results.runs is not None else None, rotation)
-                               .reset_index(), index=False), ""]
+                      markdown(outcome, index=False), "", "Answers:", "", markdown(answers, index=False), ""]
         lines += _figure(results.out, plot_name("ik_success_vs_time", robot, profile),
                          plots.ik_success_vs_time(summary, robot, profile, colors),
                          f"{robot}: IK success vs time, {profile} tolerances",
@@ -299,24 +306,33 @@ def ik_section(results: Results, robot: str, colors: dict, messages: pd.DataFram
     return "\n".join(lines)
 
 
-def _ik_table(group: pd.DataFrame, messages: pd.DataFrame | None, rotation: str | None) -> pd.DataFrame:
-    """One workload's IK table: IK_COLUMNS, the failure kinds, and (with messages) the library's messages."""
-    wide = group.pivot_table(index=["library", "method", "start_policy"], columns="metric", values="value",
-                             aggfunc="first", sort=False)
-    table = pd.DataFrame(index=wide.index)
-    for metric, (title, fmt) in IK_COLUMNS.items():
-        table[title] = [fmt(v) for v in wide.get(metric, pd.Series(math.nan, index=wide.index))]
+def _method_label(library: str, method: str, batch: float, note: str) -> str:
+    label = method + (f" (batch {batch:.0f})" if np.isfinite(batch) and batch > 1 else "")
+    return label + (" (multi-start)" if is_multi_start(library, method, note) else "")
+
+
+def _ik_tables(group: pd.DataFrame, rotation: str | None) -> tuple[pd.DataFrame, pd.DataFrame]:
+    """One workload's two IK tables (library, method, start + OUTCOME_COLUMNS and the failure kinds;
+    library, method, start + ANSWER_COLUMNS)."""
+    keys = ["library", "method", "start_policy"]
+    wide = group.pivot_table(index=keys, columns="metric", values="value", aggfunc="first", sort=False)
+    notes = group.groupby(keys, sort=False)["note"].agg(lambda n: " ".join(map(str, n)))
+    batch = wide.get("batch_size_median", pd.Series(np.nan, index=wide.index))
+    index = pd.DataFrame({"library": [k[0] for k in wide.index],
+                          "method": [_method_label(k[0], k[1], batch[k], notes.get(k, "")) for k in wide.index],
+                          "start": [k[2] for k in wide.index]})
+    tables = []
+    for columns in (OUTCOME_COLUMNS, ANSWER_COLUMNS):
+        table = index.copy()
+        for metric, (title, fmt) in columns.items():
+            table[title] = [fmt(v) for v in wide.get(metric, pd.Series(math.nan, index=wide.index))]
+        tables.append(table)
     if rotation:
-        table[IK_COLUMNS["rotation_error_p95"][0]] = rotation
+        tables[1][ANSWER_COLUMNS["rotation_error_p95"][0]] = rotation
     kinds = [m for m in wide.columns if m.startswith(FAILURE_PREFIX)]
-    table["failures"] = [", ".join(f"{m.removeprefix(FAILURE_PREFIX)} {row[m]:.1f} %" for m in kinds
-                                   if np.isfinite(row[m]) and row[m] > 0) for _, row in wide.iterrows()]
-    if messages is not None:
-        table["library says"] = [
-            _top_messages(messages[(messages["library"] == lib) & (messages["method"] == method)
-                                   & (messages["start_policy"] == start)], limit=1)
-            for lib, method, start in wide.index]
-    return table
+    tables[0]["failures"] = [", ".join(f"{m.removeprefix(FAILURE_PREFIX)} {row[m]:.1f} %" for m in kinds
+                                       if np.isfinite(row[m]) and row[m] > 0) for _, row in wide.iterrows()]
+    return tables[0], tables[1]
 
 
 def ik_method_section(results: Results) -> str:
@@ -446,12 +462,22 @@ def issues_section(results: Results, messages: pd.DataFrame) -> str:
 
 
 def machine_section(results: Results) -> str:
-    """The machine and versions each results file came from."""
+    """The machine and versions the results files came from: one row per distinct run (files that share
+    date, profile, seed, commit, machine and Python are one row)."""
     if not results.metas:
         return ""
-    keys = ("utc_date", "profile", "seed", "git_commit", "cpu", "cpu_count", "platform", "python", "torch_threads")
-    table = pd.DataFrame({name: {k: meta.get(k, MISSING) for k in keys} for name, meta in results.metas.items()})
-    lines = ["## Machine and versions", "", markdown(table.rename_axis("file")), ""]
+    keys = ("utc_date", "profile", "seed", "git_commit", "cpu", "python")
+    runs: dict[tuple, list[str]] = {}
+    for name, meta in results.metas.items():
+        cpu = f"{meta.get('cpu', MISSING)} ({meta.get('cpu_count', MISSING)} cores)"
+        facts = tuple(cpu if k == "cpu" else str(meta.get(k, MISSING))[:12 if k == "git_commit" else None]
+                      for k in keys)
+        runs.setdefault(facts, []).append(name)
+    table = pd.DataFrame([dict(zip(keys, facts), files=", ".join(names)) for facts, names in runs.items()])
+    table = table[["files", *keys]]
+    platforms = sorted({str(m.get("platform", MISSING)) for m in results.metas.values()})
+    lines = ["## Machine and versions", "", markdown(table, index=False), "",
+             f"Platform: {'; '.join(platforms)}.", ""]
     versions: dict[str, str] = {}
     for meta in results.metas.values():
         versions.update(meta.get("versions", {}))
@@ -460,73 +486,39 @@ def machine_section(results: Results) -> str:
     return "\n".join(lines)
 
 
-# -- entry points --------------------------------------------------------------------------
+def settings_section(results: Results) -> str:
+    """What each library was given: its IK methods' settings_used (ik_runs.csv), once per library; methods
+    given the same settings text are named together."""
+    lines = ["## What each library was given", ""]
+    given = settings_used(results)
+    if not given:
+        why = ("the folder has no per-solve table (ik_runs.csv or ik_runs.csv.gz)" if results.summary is not None
+               else "the IK step has not run")
+        return "\n".join(lines + [f"Not known: {why}.", ""])
+    lines += ["Each IK method's settings as its adapter reported them (`settings_used`), for the first robot it "
+              "ran on; multi-start methods are marked.", ""]
+    for library, methods in given.items():
+        by_text: dict[str, list[str]] = {}
+        for method, text in methods.items():
+            by_text.setdefault(text or "(no settings reported)", []).append(
+                method + (" (multi-start)" if is_multi_start(library, method) else ""))
+        parts = [f"{', '.join(names)}: {text}" for text, names in by_text.items()]
+        lines.append(f"- **{library}**: " + ("; ".join(parts) if len(parts) == 1 else ""))
+        if len(parts) > 1:
+            lines += [f"  - {part}" for part in parts]
+    return "\n".join(lines + [""])
 
 
-def extra_section_functions() -> list[tuple[str, object]]:
-    """(target, function) of EXTRA_SECTIONS; an import error or a missing function propagates."""
-    functions = []
-    for target in EXTRA_SECTIONS:
-        module, _, function = target.partition(":")
-        functions.append((target, getattr(importlib.import_module(module), function)))
-    return functions
-
-
-def render_report(out: Path) -> tuple[str, list[str]]:
-    """The markdown of REPORT.md and the sections that failed ("name: error"), writing the plots into
-    out as a side effect. A failing section is replaced by a line saying why."""
-    out = Path(out)
-    results = load_results(out)
-    colors = plots.library_colors(results.libraries())
-    messages = failure_messages(results.runs)
-    failures: list[str] = []
-
-    def section(name: str, render) -> str:
-        try:
-            return render()
-        except Exception as exc:  # noqa: BLE001 - reported in the text and by ReportError
-            failures.append(f"{name}: {type(exc).__name__}: {exc}")
-            return f"_Section {name} could not be built: {type(exc).__name__}: {exc}_\n"
-
-    parts = [header(results)]
-    if results.metas:
-        parts.append(section("summary", lambda: answer_section(results)))
-    for robot in results.robots():
-        parts += [f"## Robot: {robot}\n",
-                  section(f"{robot} summary", lambda r=robot: summary_markdown(results, r, "###", f"{r}: summary")),
-                  section(f"{robot} conformance", lambda r=robot: conformance_section(results, r)),
-                  section(f"{robot} timing", lambda r=robot: timing_section(results, r, colors)),
-                  section(f"{robot} IK", lambda r=robot: ik_section(results, r, colors, messages))]
-    if not results.robots():
-        parts += ["## Conformance, timing and IK\n\nNot run yet (`python -m bench conformance`, "
-                  "`python -m bench timing`, `python -m bench ik`).\n"]
-    parts += [section(target, lambda f=function: f(out)) for target, function in extra_section_functions()]
-    parts += [section("known library issues", lambda: issues_section(results, messages)),
-              section("IK method", lambda: ik_method_section(results)),
-              machine_section(results)]
-    return "\n".join(p for p in parts if p), failures
-
-
-def build_report(out: Path) -> str:
-    """The markdown of REPORT.md (see render_report)."""
-    return render_report(out)[0]
-
-
-def write_report(out: Path) -> Path:
-    """Write REPORT.md into out; raise ReportError after writing when a section failed."""
-    text, failures = render_report(out)
-    path = atomic_write_text(Path(out) / "REPORT.md", text)
-    if failures:
-        raise ReportError(f"{len(failures)} report section(s) failed ({path} says where): " + "; ".join(failures))
-    return path
-
-
-def run_step(ctx) -> list[Path]:
-    """The CLI's report step: REPORT.md and the plots it links, their full paths printed."""
-    path = write_report(ctx.out)
-    text = path.read_text(encoding="utf-8")
-    written = [path, *(p for p in sorted(Path(ctx.out).glob("*.png")) if f"]({p.name})" in text)]
-    robots = load_results(ctx.out, with_runs=False).robots()
-    print(f"[report] robots in {ctx.out}: {', '.join(robots) or 'none (no results yet)'}; wrote "
-          + ", ".join(str(p) for p in written), file=ctx.progress_stream)
-    return written
+def step_section(title: str, target: str, tables: tuple[str, ...], out: Path, robots: list[str]) -> str:
+    """A step's own section: target(out, robots) when its module imports and its tables are in out;
+    otherwise a section saying "not run" and why. An error inside target propagates (a bug)."""
+    heading = f"## {title}"
+    module, _, function = target.partition(":")
+    missing = [name for name in tables if TABLES.get(name) is None or TABLES[name].path(out) is None]
+    if missing:
+        return f"{heading}\n\nNot run: {', '.join(missing)} not in this folder (`python -m bench run` writes it).\n"
+    try:
+        render = getattr(importlib.import_module(module), function)
+    except (ImportError, AttributeError) as exc:
+        return f"{heading}\n\nNot run: `{target}` is not available in this checkout ({type(exc).__name__}: {exc}).\n"
+    return render(out, robots)

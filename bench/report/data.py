@@ -1,7 +1,8 @@
 """What the report reads: the results folder's CSVs and metadata, and the cell formats.
 
 `load_results(out)` gathers conformance.csv, timing.csv, ik_summary.csv and
-the per-solve ik_runs table (plain or gzip) with their metadata. Robots and
+the per-solve ik_runs table (plain or gzip) with their metadata, each read
+through its declaration in bench/tables.py. Robots and
 libraries are whatever the CSVs hold (no name is known in advance); leg sizes
 come from the RobotSpec dictionaries the run wrote into the metadata, when
 present. Every time cell is in µs (per call or per configuration, as the
@@ -16,13 +17,29 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .ik_protocol import RUN_TEXT_COLUMNS
-from .results import read_metadata, read_table
+import tomllib
 
-MISSING = "—"
-CONFORMANCE_TEXT = ("library_a", "library_b", "robot", "quantity", "statistic", "unit", "note", "version_a",
-                    "version_b")
-IK_RUNS_FILES = ("ik_runs.csv", "ik_runs.csv.gz")
+from ..results import read_metadata
+from ..tables import TABLES
+from .markdown import MISSING, markdown_table
+
+IK_RUNS_FILES = TABLES["ik_runs.csv"].file_names
+# The sections other modules contribute: "module:function", called as function(out_dir, robots) -> markdown,
+# in this order. A module that is not importable (its step is not in this checkout) or whose table is not
+# in the folder gives a section saying "not run".
+STEP_SECTIONS = (
+    ("Tracking", "bench.steps.tracking:report_section", ("tracking_summary.csv",)),
+    ("Whole-body IK", "bench.steps.wholebody:report_section", ("wholebody_summary.csv",)),
+    ("IK success against a time budget", "bench.steps.ik_budget:report_section", ("ik_budget.csv",)),
+)
+# Sections of modules that take the folder only (function(out_dir) -> markdown); an import error is a bug.
+EXTRA_SECTIONS = (
+    "bench.scaling:report_section",
+    "bench.lecture:report_section",
+    "bench.fast_targets:report_section",
+)
+MULTI_START_FILE = Path(__file__).with_name("multi_start.toml")
+MULTI_START_NOTE = "multi-start"  # an ik_summary row whose note holds this marks its method multi-start
 NEAR_SINGULAR = "near_singular"  # workload families whose name starts so (bench/workloads.py)
 UNREACHABLE = "unreachable"
 FULL_POSE_DOF = 6  # a leg of fewer joints gets position-only IK targets (RobotSpec.full_pose)
@@ -48,10 +65,7 @@ def fmt_pct(value: float) -> str:
     return MISSING if value is None or not np.isfinite(value) else f"{value:.1f}"
 
 
-def markdown(frame: pd.DataFrame, index: bool = True) -> str:
-    """pandas → GitHub markdown (tabulate), empty cells as MISSING, '|' inside cells escaped."""
-    frame = frame.fillna(MISSING).map(lambda v: v.replace("|", "\\|") if isinstance(v, str) else v)
-    return frame.to_markdown(index=index)
+markdown = markdown_table  # the one table writer (bench/report/markdown.py)
 
 
 def short_status(status: str, limit: int = 70) -> str:
@@ -123,15 +137,14 @@ def load_results(out: Path, with_runs: bool = True) -> Results:
     with_runs)."""
     out = Path(out)
     results = Results(out=out)
-    for attr, name, text in (("conformance", "conformance.csv", CONFORMANCE_TEXT), ("timing", "timing.csv", None),
-                             ("summary", "ik_summary.csv", None)):
-        path = out / name
-        if path.is_file():
-            setattr(results, attr, read_table(path, text))
+    for attr, name in (("conformance", "conformance.csv"), ("timing", "timing.csv"), ("summary", "ik_summary.csv")):
+        path = TABLES[name].path(out)
+        if path is not None:
+            setattr(results, attr, TABLES[name].read(path))
             results.metas[name] = read_metadata(path)
-    runs = out / results.ik_runs_name()
-    if with_runs and runs.is_file():
-        results.runs = read_table(runs, text_columns=RUN_TEXT_COLUMNS)
+    runs = TABLES["ik_runs.csv"].path(out)
+    if with_runs and runs is not None:
+        results.runs = TABLES["ik_runs.csv"].read(runs)
         results.metas.setdefault(runs.name, read_metadata(runs))
     return results
 
@@ -205,3 +218,33 @@ def ik_profile(summary: pd.DataFrame, robot: str) -> str | None:
 
 def is_near_singular(workloads: pd.Series) -> pd.Series:
     return workloads.str.startswith(NEAR_SINGULAR)
+
+
+# -- multi-start methods and the settings each library was given --------------------------------
+
+
+def multi_start_table(path: Path = MULTI_START_FILE) -> list[dict]:
+    """The [[method]] entries of multi_start.toml: library, method ('*' = every method), why."""
+    return tomllib.loads(Path(path).read_text(encoding="utf-8")).get("method", [])
+
+
+def is_multi_start(library: str, method: str, note: str = "", table: list[dict] | None = None) -> bool:
+    """A method is multi-start when its ik_summary row's note says MULTI_START_NOTE, or multi_start.toml
+    lists it (library and method, '*' for every method of the library)."""
+    if MULTI_START_NOTE in str(note):
+        return True
+    entries = multi_start_table() if table is None else table
+    return any(e.get("library") == library and e.get("method") in ("*", method) for e in entries)
+
+
+def settings_used(results: Results) -> dict[str, dict[str, str]]:
+    """{library: {method: settings_used}} from the per-solve table (the first robot's text for each method;
+    {} without the table)."""
+    runs = results.runs
+    if runs is None or "settings_used" not in runs or runs.empty:
+        return {}
+    first = runs.drop_duplicates(["library", "method"])
+    out: dict[str, dict[str, str]] = {}
+    for row in first.itertuples():
+        out.setdefault(row.library, {})[row.method] = " ".join(str(row.settings_used).split())
+    return out

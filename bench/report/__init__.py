@@ -1,0 +1,105 @@
+"""results/REPORT.md and its plots, generated from the CSVs (never hand-edited): `python -m bench report`.
+
+Order: title and run line; the table of contents; the summary (per robot: generated sentences and
+two compact tables, bench/report/summary.py); the per-robot detail (conformance, timing, IK tables
+and plots, bench/report/sections.py); the new steps' sections (data.STEP_SECTIONS: tracking,
+whole-body, IK budget, each "not run" when its module or table is absent); the sections of
+data.EXTRA_SECTIONS (scaling, the lecture's, the fast paths'); known library issues; how the IK
+numbers are made; what each library was given; machine and versions. Robots and libraries are
+whatever the CSVs hold.
+
+A section that raises says so in the report and makes write_report raise ReportError (the report
+step fails); a module of EXTRA_SECTIONS that cannot be imported is an ImportError. The modules are
+imported when a report is built, so `import bench.report.markdown` stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
+from pathlib import Path
+
+
+class ReportError(RuntimeError):
+    """Some report sections could not be built (REPORT.md says which and why)."""
+
+
+def extra_section_functions() -> list[tuple[str, object]]:
+    """(target, function) of data.EXTRA_SECTIONS; an import error or a missing function propagates."""
+    from . import data
+
+    functions = []
+    for target in data.EXTRA_SECTIONS:
+        module, _, function = target.partition(":")
+        functions.append((target, getattr(importlib.import_module(module), function)))
+    return functions
+
+
+def render_report(out: Path) -> tuple[str, list[str]]:
+    """The markdown of REPORT.md and the sections that failed ("name: error"), writing the plots into
+    out as a side effect. A failing section is replaced by a line saying why."""
+    from . import data, plots, sections
+    from .markdown import table_of_contents
+
+    out = Path(out)
+    results = data.load_results(out)
+    robots = results.robots()
+    colors = plots.library_colors(results.libraries())
+    messages = sections.failure_messages(results.runs)
+    failures: list[str] = []
+
+    def section(name: str, render) -> str:
+        try:
+            return render()
+        except Exception as exc:  # noqa: BLE001 - reported in the text and by ReportError
+            failures.append(f"{name}: {type(exc).__name__}: {exc}")
+            return f"_Section {name} could not be built: {type(exc).__name__}: {exc}_\n"
+
+    body = []
+    if results.metas:
+        body.append(section("summary", lambda: sections.answer_section(results)))
+    for robot in robots:
+        body += [f"## Detail: {robot}\n",
+                 section(f"{robot} conformance", lambda r=robot: sections.conformance_section(results, r)),
+                 section(f"{robot} timing", lambda r=robot: sections.timing_section(results, r, colors)),
+                 section(f"{robot} IK", lambda r=robot: sections.ik_section(results, r, colors))]
+    if not robots:
+        body += ["## Conformance, timing and IK\n\nNot run yet (`python -m bench conformance`, "
+                 "`python -m bench timing`, `python -m bench ik`).\n"]
+    body += [section(target, lambda t=target, n=title, f=files: sections.step_section(n, t, f, out, robots))
+             for title, target, files in data.STEP_SECTIONS]
+    body += [section(target, lambda f=function: f(out)) for target, function in extra_section_functions()]
+    body += [section("known library issues", lambda: sections.issues_section(results, messages)),
+             section("IK method", lambda: sections.ik_method_section(results)),
+             section("settings", lambda: sections.settings_section(results)),
+             sections.machine_section(results)]
+    text = "\n".join(p for p in body if p)
+    return "\n".join([sections.header(results), table_of_contents(text), text]), failures
+
+
+def build_report(out: Path) -> str:
+    """The markdown of REPORT.md (see render_report)."""
+    return render_report(out)[0]
+
+
+def write_report(out: Path) -> Path:
+    """Write REPORT.md into out; raise ReportError after writing when a section failed."""
+    from ..results import atomic_write_text
+
+    text, failures = render_report(out)
+    path = atomic_write_text(Path(out) / "REPORT.md", text)
+    if failures:
+        raise ReportError(f"{len(failures)} report section(s) failed ({path} says where): " + "; ".join(failures))
+    return path
+
+
+def run_step(ctx) -> list[Path]:
+    """The CLI's report step: REPORT.md and the plots it links, their full paths printed."""
+    from .data import load_results
+
+    path = write_report(ctx.out)
+    text = path.read_text(encoding="utf-8")
+    written = [path, *(p for p in sorted(Path(ctx.out).glob("*.png")) if f"]({p.name})" in text)]
+    robots = load_results(ctx.out, with_runs=False).robots()
+    print(f"[report] robots in {ctx.out}: {', '.join(robots) or 'none (no results yet)'}; wrote "
+          + ", ".join(str(p) for p in written), file=ctx.progress_stream)
+    return written

@@ -1,0 +1,65 @@
+"""Markdown pieces every report section uses: the one table writer, headings with anchors, the TOC.
+
+`markdown_table` is the one place a DataFrame becomes a GitHub table: empty cells become MISSING and
+a '|' inside a cell is escaped as '\\|' (else it would split the cell). Nothing here imports
+matplotlib or a step, so compare, the lecture and the fast-path targets can use it cheaply.
+"""
+
+from __future__ import annotations
+
+import re
+
+import pandas as pd
+
+MISSING = "—"
+MAX_COLUMNS = 8  # a table wider than this does not fit a screen (issue 21): split it or transpose it
+_HEADING = re.compile(r"^(#{2,3}) (.+)$")
+
+
+def escape_cell(value):
+    """A cell's text with '|' escaped (non-strings unchanged)."""
+    return value.replace("|", "\\|") if isinstance(value, str) else value
+
+
+def markdown_table(frame: pd.DataFrame, index: bool = True, floatfmt: str = "g") -> str:
+    """pandas → GitHub markdown (tabulate): empty cells as MISSING, '|' inside cells escaped."""
+    frame = frame.astype(object).where(frame.notna(), MISSING).map(escape_cell)
+    if index:
+        frame.index = frame.index.map(escape_cell) if not isinstance(frame.index, pd.MultiIndex) else frame.index
+    return frame.to_markdown(index=index, floatfmt=floatfmt)
+
+
+def anchor(title: str) -> str:
+    """GitHub's anchor of a heading: lower case, punctuation dropped, spaces as '-'."""
+    text = re.sub(r"[^\w\- ]", "", title.strip().lower())
+    return text.replace(" ", "-")
+
+
+def table_of_contents(text: str) -> str:
+    """A bulleted TOC of the '##' and '###' headings of text (links to GitHub's anchors; a repeated
+    title gets GitHub's '-1', '-2' suffix)."""
+    lines, seen = ["## Contents", ""], {}
+    fenced = False
+    for line in text.splitlines():
+        if line.startswith("```"):
+            fenced = not fenced
+        match = None if fenced else _HEADING.match(line)
+        if not match:
+            continue
+        level, title = len(match.group(1)), match.group(2).strip()
+        slug = anchor(title)
+        count = seen.get(slug, 0)
+        seen[slug] = count + 1
+        link = slug if count == 0 else f"{slug}-{count}"
+        lines.append(f"{'  ' * (level - 2)}- [{title}](#{link})")
+    return "\n".join(lines + [""])
+
+
+def table_widths(text: str) -> list[int]:
+    """The number of columns of every markdown table in text (from each table's header row)."""
+    widths, previous = [], ""
+    for line in text.splitlines():
+        if re.match(r"^\|(\s*:?-+:?\s*\|)+\s*$", line) and previous.startswith("|"):
+            widths.append(len(re.findall(r"(?<!\\)\|", previous)) - 1)
+        previous = line
+    return widths
