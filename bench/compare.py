@@ -37,8 +37,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .results import (MACHINE_COLUMN, STATUS_OK, SUMMARY_COLUMNS, UNITS, machine_of, read_with_machine, run_metadata,
-                      summary_frame, write_summary)
+from .report.markdown import markdown_table
+from .results import (MACHINE_COLUMN, STATUS_OK, SUMMARY_COLUMNS, UNITS, machine_of, read_metadata, run_metadata,
+                      summary_frame, with_machine, write_summary)
+from .tables import TABLES
 
 DEFAULT_FACTOR = 1.1
 THRESHOLDS = tomllib.loads(Path(__file__).with_name("compare_thresholds.toml").read_text(encoding="utf-8"))
@@ -67,16 +69,23 @@ def _measure(frame: pd.DataFrame, quantity: str, spread=np.nan, n=np.nan) -> pd.
     return out[[*CASE, "quantity", "metric", "unit", "value", "spread", "n", "status", "version", MACHINE_COLUMN]]
 
 
-def _long(path: Path) -> pd.DataFrame | None:
-    if not path.is_file():
+def _read(folder: Path, name: str) -> pd.DataFrame | None:
+    """A registered table of folder (bench/tables.py), its machine column filled from the metadata where
+    the file has none; None when the folder lacks it."""
+    path = TABLES[name].path(folder)
+    if path is None:
         return None
-    frame, _ = read_with_machine(path)
-    return frame.rename(columns={"library_version": "version"})
+    return with_machine(TABLES[name].read(path), machine_of(read_metadata(path)))
+
+
+def _long(folder: Path, name: str) -> pd.DataFrame | None:
+    frame = _read(folder, name)
+    return None if frame is None else frame.rename(columns={"library_version": "version"})
 
 
 def timing_measures(folder: Path) -> list[pd.DataFrame]:
     """time_per_config_median per timing case, its IQR as spread and its rounds as n."""
-    frame = _long(folder / "timing.csv")
+    frame = _long(folder, "timing.csv")
     if frame is None:
         return []
     head = frame[frame["metric"] == "time_per_config_median"]
@@ -88,7 +97,7 @@ def timing_measures(folder: Path) -> list[pd.DataFrame]:
 
 def _ik_time_iqr(folder: Path) -> pd.Series | None:
     """IQR of the measured time_s of each IK group (ik_runs), keyed like the summary's cases."""
-    path = next((folder / n for n in ("ik_runs.csv", "ik_runs.csv.gz") if (folder / n).is_file()), None)
+    path = TABLES["ik_runs.csv"].path(folder)
     if path is None:
         return None
     keys = ["robot", "library", "method", "profile", "workload", "start_policy"]
@@ -102,7 +111,7 @@ def _ik_time_iqr(folder: Path) -> pd.Series | None:
 
 def ik_measures(folder: Path) -> list[pd.DataFrame]:
     """success_rate and limit_violation_rate (n = n_solves), time_median (spread: IQR from ik_runs)."""
-    frame = _long(folder / "ik_summary.csv")
+    frame = _long(folder, "ik_summary.csv")
     if frame is None:
         return []
     key = [c for c in CASE if c != "operation"]
@@ -123,12 +132,9 @@ def ik_measures(folder: Path) -> list[pd.DataFrame]:
 
 def conformance_measures(folder: Path) -> list[pd.DataFrame]:
     """The largest deviation of every library pair and quantity."""
-    path = folder / "conformance.csv"
-    if not path.is_file():
+    frame = _read(folder, "conformance.csv")
+    if frame is None:
         return []
-    from .merge import load_part
-
-    frame = load_part(folder, "conformance.csv").frame
     rows = frame[frame["statistic"] == "max"]
     cases = pd.DataFrame({
         "robot": rows["robot"], "library": rows["library_a"] + " vs " + rows["library_b"], "operation": "conformance",
@@ -274,7 +280,7 @@ def to_markdown(table: pd.DataFrame, old_label: str, new_label: str, factor: flo
              f"{THRESHOLDS['rate_standard_errors']:g} standard errors (bench/compare.py). "
              + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
     if len(diff):
-        lines += ["## Where the runs differ", "", diff.to_markdown(index=False), ""]
+        lines += ["## Where the runs differ", "", markdown_table(diff, index=False), ""]
     else:
         lines += ["The two runs share machine, CPU, Python, commit and library versions.", ""]
     shown = ["robot", "library", "operation", "method", "setting", "workload", "start_policy", "metric", "old",
@@ -285,7 +291,7 @@ def to_markdown(table: pd.DataFrame, old_label: str, new_label: str, factor: flo
         lines += [f"## {title} ({len(part)})", ""]
         if len(part):
             cells = part[shown].astype(object).map(_cell)
-            lines += [cells.to_markdown(index=False), ""]
+            lines += [markdown_table(cells, index=False), ""]
     return "\n".join(lines)
 
 

@@ -63,3 +63,32 @@ def table_widths(text: str) -> list[int]:
             widths.append(len(re.findall(r"(?<!\\)\|", previous)) - 1)
         previous = line
     return widths
+
+
+REASON_PREFIXES = ("not run", "not installed", "not supported", "not applicable", "error", "failed", "no data")
+
+
+def is_reason(text) -> bool:
+    """A cell that says why it has no number (a status of bench/results.py's schema)."""
+    return isinstance(text, str) and text.startswith(REASON_PREFIXES)
+
+
+def said_once(frame: pd.DataFrame) -> tuple[pd.DataFrame, str]:
+    """frame without the rows whose every cell is the same reason, and one line naming those rows
+    with their reason ('' when there are none): a reason is said once, not in every cell of a row."""
+    keep, gone = [], {}
+    for label, row in frame.iterrows():
+        texts = set(map(str, row.tolist()))
+        if len(texts) == 1 and is_reason(next(iter(texts))):
+            name = label if not isinstance(label, tuple) else " ".join(map(str, label))
+            gone.setdefault(next(iter(texts)), []).append(str(name))
+        else:
+            keep.append(label)
+    line = "; ".join(f"{', '.join(names)}: {reason}" for reason, names in gone.items())
+    return frame.loc[keep], (f"Not in the table (every cell says the same): {line}." if line else "")
+
+
+def markdown_said_once(frame: pd.DataFrame, index: bool = True) -> str:
+    """markdown_table of said_once(frame), the line of the rows left out under it."""
+    shown, line = said_once(frame)
+    return markdown_table(shown, index=index) + (f"\n\n{line}" if line else "")

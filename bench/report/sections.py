@@ -25,6 +25,7 @@ from ..tables import TABLES
 from . import plots
 from .data import (MISSING, NEAR_SINGULAR, UNREACHABLE, Results, conformance_baseline, fmt_pct, fmt_sci, fmt_us,
                    is_multi_start, is_near_singular, markdown, position_only, settings_used, short_status)
+from .markdown import markdown_said_once
 from .summary import summary_markdown
 
 
@@ -93,8 +94,8 @@ def conformance_section(results: Results, robot: str) -> str:
               f"Each library vs `{baseline}`:", ""]
     versus = part[(part["library_a"] == baseline) | (part["library_b"] == baseline)].copy()
     versus["library"] = np.where(versus["library_a"] == baseline, versus["library_b"], versus["library_a"])
-    lines += [markdown(versus.pivot_table(index="library", columns="quantity", values="cell", aggfunc="first",
-                                          sort=False)), ""]
+    lines += [markdown_said_once(versus.pivot_table(index="library", columns="quantity", values="cell",
+                                                    aggfunc="first", sort=False)), ""]
     lines += [worst_partner_text(part, names), ""]
     return "\n".join(lines)
 
@@ -149,8 +150,8 @@ def timing_section(results: Results, robot: str, colors: dict) -> str:
     single = cells[cells["operation"].isin(["fk", "fk_tree", "jacobian"])]
     if not single.empty:
         lines += ["Single call [µs per call] (fk: both soles; fk_tree: every link; jacobian: left sole):", "",
-                  markdown(single.pivot_table(index=rows, columns="operation", values="cell", aggfunc="first",
-                                              sort=False)), ""]
+                  markdown_said_once(single.pivot_table(index=rows, columns="operation", values="cell",
+                                                        aggfunc="first", sort=False)), ""]
     ik = cells[cells["operation"] == "ik"]
     if not ik.empty:
         lines += ["One IK solve [µs per call] (reachable left-foot target, nominal start, default tolerances; "
@@ -164,8 +165,8 @@ def timing_section(results: Results, robot: str, colors: dict) -> str:
             continue
         batch["case"] = [f"N={n}" for n in batch["setting"]]
         lines += [f"Batched {operation.removesuffix('_batch')} [µs per configuration]:", "",
-                  markdown(batch.pivot_table(index=rows, columns="case", values="cell", aggfunc="first",
-                                             sort=False)), ""]
+                  markdown_said_once(batch.pivot_table(index=rows, columns="case", values="cell",
+                                                       aggfunc="first", sort=False)), ""]
     lines += _figure(results.out, plot_name("timing_batch", robot), plots.timing_vs_batch(timing, robot, colors),
                      f"{robot}: time per configuration vs batch size",
                      "Time per configuration against batch size N (both axes logarithmic; lower is better; "

@@ -215,6 +215,8 @@ def ik_cells(results: Results, robot: str, library: str, choice: IKChoice, multi
         reach = reach[reach["method"].isin(several) == multi]
         if reach.empty:
             return []
+    if reach.empty and multi:
+        return []
     if reach.empty:
         text = short_status(failed["status"].iloc[0], 200) if len(failed) else NOT_RUN
         return [why(text)] * 6
@@ -355,6 +357,14 @@ def _names(pairs: list[tuple[str, float]], fmt, unit: str, limit: int = 3) -> st
     return f"{names} tie at {best}{unit}" if len(tied) > 1 else f"{names} ({best}{unit})"
 
 
+def same_distribution(library: str, other: str) -> bool:
+    """Two adapters of one distribution (the reference and its batched and compiled variants)."""
+    from ..adapters import ADAPTERS
+
+    a, b = ADAPTERS.get(library), ADAPTERS.get(other)
+    return a is not None and b is not None and bool(a.library) and a.library == b.library
+
+
 def accuracy_sentence(results: Results, robot: str) -> str:
     """The most (and least) accurate library against the conformance baseline, from conformance.csv."""
     table = results.conformance
@@ -368,8 +378,14 @@ def accuracy_sentence(results: Results, robot: str) -> str:
                    key=lambda p: p[1])
     if not pairs:
         return f"Accuracy: no library has an FK deviation from `{baseline}` on {robot}."
-    text = (f"**Most accurate** (largest FK position deviation from `{baseline}` over every link): "
-            f"{_names(pairs, fmt_sci, ' m')}")
+    own = [p for p in pairs if same_distribution(p[0], baseline)]
+    others = [p for p in pairs if not same_distribution(p[0], baseline)]
+    text = f"**Most accurate** (largest FK position deviation from `{baseline}` over every link): "
+    if own and others:
+        text += (f"of the other libraries {_names(others, fmt_sci, ' m')}; of `{baseline}`'s own variants "
+                 f"{_names(own, fmt_sci, ' m')}")
+    else:
+        text += _names(pairs, fmt_sci, " m")
     if len(pairs) > 1 and fmt_sci(pairs[-1][1]) != fmt_sci(pairs[0][1]):
         text += f"; the least: {pairs[-1][0]} ({fmt_sci(pairs[-1][1])} m)"
     return text + "."
