@@ -9,6 +9,7 @@ import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, RaisingAdapter
 
 from bench import report
+from bench.report import data as report_data, sections
 from bench.cli import main
 from bench.profiles import PROFILES
 from bench.runs.context import RunContext
@@ -16,7 +17,7 @@ from bench.runs.runner import Step, run_steps
 from bench.conformance import run_conformance
 from bench.ik_protocol import IKProtocolSettings, run_ik_protocol, summarize_runs
 from bench.results import read_table, run_metadata, write_summary, write_table
-from bench.timing_results import timing_frame
+from bench.measure.timing_results import timing_frame
 from robots import get_robot_spec
 
 SPEC = get_robot_spec("op3")
@@ -60,9 +61,10 @@ def results_dir(tmp_path_factory, tiny_reachable):
 def test_report_has_every_section(results_dir):
     """The end-to-end report on real (fake-adapter) steps has the summary, the robot's sections and the issues."""
     text = (results_dir / "REPORT.md").read_text()
-    for heading in ("## Summary", "### op3", "## Robot: op3", "### op3: conformance", "### op3: timing",
-                    "### op3: inverse kinematics", "#### op3, default tolerances, reachable targets",
-                    "## Known library issues", "## How the IK numbers are made", "## Machine and versions"):
+    for heading in ("## Contents", "## Summary", "### op3", "## Detail: op3", "### op3: conformance",
+                    "### op3: timing", "### op3: inverse kinematics", "#### op3, default tolerances, reachable targets",
+                    "## Known library issues", "## How the IK numbers are made", "## What each library was given",
+                    "## Machine and versions"):
         assert heading in text, heading
     assert "Intel" in text or "AMD" in text or "cpu" in text
     assert "not run: no GPU" in text  # unavailable libraries are cells, not gaps
@@ -90,16 +92,16 @@ def test_report_without_results_says_what_to_run(tmp_path):
 
 def test_plot_names_of_free_text_robots():
     """Robot names from user files become safe PNG names (same name for the same robot)."""
-    assert report.plot_name("timing_batch", "op3") == "timing_batch_op3.png"
-    assert report.plot_name("ik_methods", "my robot (v2)", "default") == "ik_methods_my_robot_v2_default.png"
+    assert sections.plot_name("timing_batch", "op3") == "timing_batch_op3.png"
+    assert sections.plot_name("ik_methods", "my robot (v2)", "default") == "ik_methods_my_robot_v2_default.png"
 
 
 def test_fmt_time():
     """Times get a readable unit and 3 significant digits."""
-    assert report.fmt_time(1.234e-7) == "123 ns"
-    assert report.fmt_time(2.5e-5) == "25 µs"
-    assert report.fmt_time(0.5) == "500 ms"
-    assert report.fmt_time(float("nan")) == report.MISSING
+    assert sections.fmt_time(1.234e-7) == "123 ns"
+    assert sections.fmt_time(2.5e-5) == "25 µs"
+    assert sections.fmt_time(0.5) == "500 ms"
+    assert sections.fmt_time(float("nan")) == report_data.MISSING
 
 
 def test_cli_report_command(results_dir, capsys):
@@ -120,10 +122,10 @@ def test_cli_report_command(results_dir, capsys):
 
 # -- synthetic results: two robots (one with 3-joint legs), five libraries --------------------
 
-from bench import plots  # noqa: E402
+from bench.report import plots  # noqa: E402
 from bench.ik_protocol import RUN_COLUMNS  # noqa: E402
-from bench.report_data import load_results  # noqa: E402
-from bench.report_summary import COLUMNS, summary_table  # noqa: E402
+from bench.report.data import load_results  # noqa: E402
+from bench.report.summary import COLUMNS, summary_table  # noqa: E402
 from bench.results import summary_row  # noqa: E402
 
 ROBOTS = {"walker6": 6, "leg3": 3}  # robot -> joints per leg (leg3: position-only IK)
@@ -257,14 +259,16 @@ def test_summary_cells_and_best_marking(synthetic):
 def test_every_robot_gets_a_section_and_position_only_is_said(synthetic):
     """Both robots have a summary and a section; the 3-joint legs are reported as position-only IK."""
     text = (synthetic / "REPORT.md").read_text()
-    assert text.index("## Summary") < text.index("## Robot: walker6") < text.index("## Robot: leg3")
+    assert text.index("## Summary") < text.index("## Detail: walker6") < text.index("## Detail: leg3")
     for robot in ROBOTS:
-        for heading in (f"### {robot}\n", f"### {robot}: summary", f"### {robot}: conformance",
+        assert text.count(f"### {robot}\n") == 1  # each robot's summary appears once
+        for heading in (f"### {robot}\n", f"### {robot}: conformance",
                         f"### {robot}: timing", f"### {robot}: inverse kinematics"):
             assert heading in text, heading
-    leg3 = text[text.index("## Robot: leg3"):]
+    leg3 = text[text.index("### leg3\n"):text.index("## Detail: walker6")] + text[text.index("## Detail: leg3"):]
     assert "left leg 3 joints" in leg3 and "**positions only**" in leg3 and "| position only" in leg3
-    walker = text[text.index("## Robot: walker6"):text.index("## Robot: leg3")]
+    walker = text[text.index("### walker6\n"):text.index("### leg3\n")] + text[text.index("## Detail: walker6"):
+                                                                            text.index("## Detail: leg3")]
     assert "full 6-D sole poses" in walker and "position only" not in walker
     assert "↓ lower is better, ↑ higher is better" in text
     assert "µs per call" in text and "µs per configuration" in text
@@ -276,7 +280,7 @@ def test_failure_kinds_and_library_messages_are_issues(synthetic):
     issues = text[text.index("## Known library issues"):]
     assert ("**slow_lib/qp**: walker6: 40 of 48 reachable/near-singular solves fail (83.3 %): accuracy 40; "
             "the library says 'max_iter 100 reached' ×40.") in issues  # messages differing in numbers group
-    assert "bench/adapters/known_issues.toml" in issues and report.known_issues()[0][0] in issues
+    assert "bench/adapters/known_issues.toml" in issues and sections.known_issues()[0][0] in issues
 
 
 def test_report_without_per_solve_table(synthetic, tmp_path):
@@ -289,7 +293,7 @@ def test_report_without_per_solve_table(synthetic, tmp_path):
     assert _column(table, "near-sing. success").tolist()[:3] == ["**75.0 (aligned)**", "50.0 (aligned)",
                                                                  "0.0 (aligned)"]
     text = report.build_report(out)
-    assert "which this folder does not hold" in text and "library says" not in text
+    assert "the folder has no per-solve table" in text  # the settings section says why it is empty
     assert "**slow_lib/qp**: walker6: 40 of 48 reachable/near-singular solves fail (83.3 %): accuracy 40." in text
 
 
@@ -333,16 +337,16 @@ def test_conformance_of_one_library_says_two_are_needed(tmp_path):
     meta = run_metadata(seed=1, profile="quick", step="conformance") | {"robots": ["solo"], "libraries": ["ref"]}
     write_table(pd.DataFrame(columns=list(_conformance("x")[0])), tmp_path / "conformance.csv", meta)
     text = report.build_report(tmp_path)
-    assert "it needs two or more, and this run had only ref" in text and "## Robot: solo" in text
-    summary = text[text.index("## Summary"):text.index("## Robot: solo")]
-    assert "needs ≥ 2 libraries" in summary and "Not in this table: timing, IK" in summary
+    assert "it needs two or more, and this run had only ref" in text and "## Detail: solo" in text
+    summary = text[text.index("## Summary"):text.index("## Detail: solo")]
+    assert "needs ≥ 2 libraries" in summary and "Not in these tables: timing, IK" in summary
     assert "µs/call" not in summary  # the legend describes only the columns shown
 
 
 def test_failing_section_is_reported_and_fails_the_step(synthetic, tmp_path, monkeypatch):
     """A section raising on the data is named in REPORT.md and makes write_report (and the step) fail."""
     out = write_synthetic(tmp_path)
-    monkeypatch.setattr(report, "EXTRA_SECTIONS", ("json:loads",))  # loads(Path) raises TypeError
+    monkeypatch.setattr(report_data, "EXTRA_SECTIONS", ("json:loads",))  # loads(Path) raises TypeError
     with pytest.raises(report.ReportError, match="json:loads: TypeError"):
         report.write_report(out)
     assert "_Section json:loads could not be built: TypeError" in (out / "REPORT.md").read_text()
@@ -353,7 +357,7 @@ def test_failing_section_is_reported_and_fails_the_step(synthetic, tmp_path, mon
 
 def test_unimportable_section_module_is_an_error(tmp_path, monkeypatch):
     """A section module that does not exist is an ImportError, not a silently skipped section."""
-    monkeypatch.setattr(report, "EXTRA_SECTIONS", ("bench.no_such_section:report_section",))
+    monkeypatch.setattr(report_data, "EXTRA_SECTIONS", ("bench.no_such_section:report_section",))
     with pytest.raises(ModuleNotFoundError):
         report.build_report(tmp_path)
 
@@ -375,6 +379,6 @@ def test_merged_timings_name_their_machine(tmp_path):
     meta = run_metadata(seed=1, profile="quick", step="timing")
     write_summary(pd.DataFrame(timing), out / "timing.csv", meta)
     text = report.build_report(out)
-    section = text[text.index("timing", text.index("## Robot:")):]
+    section = text[text.index("timing", text.index("## Detail:")):]
     assert "Timings from 2 machines" in section
     assert "box-a" in section and "box-b" in section
