@@ -1,7 +1,7 @@
 """Results files: the one long tidy schema, run metadata, atomic writes.
 
 Every summary table (timing.csv, ik_summary.csv) has the columns of
-SUMMARY_COLUMNS (documented in bench/SCHEMA.md); the per-solve table
+SUMMARY_COLUMNS (documented in docs/SCHEMA.md); the per-solve table
 ik_runs.csv and conformance.csv have their own columns. Each CSV gets a
 sidecar `<name>.meta.json` with the run metadata (UTC date, machine, CPU,
 Python, git commit, seed, profile, library versions, command line).
