@@ -4,6 +4,9 @@ from __future__ import annotations
 
 import os
 from dataclasses import replace
+from pathlib import Path
+
+import pandas as pd
 
 import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, RaisingAdapter
@@ -126,7 +129,8 @@ from bench.report import plots  # noqa: E402
 from bench.ik_protocol import RUN_COLUMNS  # noqa: E402
 from bench.report.data import load_results  # noqa: E402
 from bench.report.summary import COLUMNS, summary_table  # noqa: E402
-from bench.results import summary_row  # noqa: E402
+from bench.ik_protocol import RUN_TEXT_COLUMNS  # noqa: E402
+from bench.results import SUMMARY_COLUMNS, summary_row  # noqa: E402
 
 ROBOTS = {"walker6": 6, "leg3": 3}  # robot -> joints per leg (leg3: position-only IK)
 # library -> (FK s per call, batched s per config, FK deviation vs the reference, {method: share of failures})
@@ -382,3 +386,126 @@ def test_merged_timings_name_their_machine(tmp_path):
     section = text[text.index("timing", text.index("## Detail:")):]
     assert "Timings from 2 machines" in section
     assert "box-a" in section and "box-b" in section
+
+
+# -- the opening: contents, generated sentences, compact tables -------------------------------
+
+from bench.report import summary as report_summary  # noqa: E402
+from bench.report.markdown import MAX_COLUMNS, table_of_contents, table_widths  # noqa: E402
+
+
+def test_report_opens_with_contents_linking_every_section(synthetic):
+    """The table of contents comes before the summary and links every ## and ### heading."""
+    text = (synthetic / "REPORT.md").read_text()
+    assert text.index("## Contents") < text.index("## Summary")
+    contents = text[text.index("## Contents"):text.index("## Summary")]
+    for heading in ("Summary", "walker6", "leg3", "Detail: walker6", "walker6: timing", "Known library issues",
+                    "What each library was given", "Machine and versions", "Tracking"):
+        assert f"[{heading}](#" in contents, heading
+    assert "](#detail-walker6)" in contents and "](#walker6-inverse-kinematics)" in contents
+
+
+def test_contents_anchors_follow_github():
+    toc = table_of_contents("## A: b\n### x\n## Fast-path targets\n### x\n```\n## not a heading\n```\n")
+    assert "- [A: b](#a-b)" in toc and "  - [x](#x)" in toc and "  - [x](#x-1)" in toc
+    assert "not a heading" not in toc
+
+
+def test_no_table_is_wider_than_a_screen(synthetic):
+    """Every table of the report's own sections has at most MAX_COLUMNS columns."""
+    text = (synthetic / "REPORT.md").read_text()
+    widths = table_widths(text)
+    assert len(widths) > 10 and max(widths) <= MAX_COLUMNS, widths
+    assert table_widths("| a | b |\n|---|---|\n| 1 | 2 |\n") == [2]
+
+
+def _rewrite_timing(out, fastest: str):
+    """timing.csv with `fastest` 100× faster than every other library on every case."""
+    frame = read_table(out / "timing.csv")
+    frame.loc[frame["library"] == fastest, "value"] /= 1e4
+    write_summary(frame.drop(columns="machine"), out / "timing.csv", run_metadata(seed=1, profile="quick",
+                                                                                   step="timing"))
+
+
+def test_sentences_come_from_the_data(tmp_path):
+    """The sentences name the library the CSVs make fastest/most accurate/most reliable: change the data and
+    the sentence changes."""
+    out = write_synthetic(tmp_path)
+    results = load_results(out)
+    speed = report_summary.speed_sentence(results, "walker6")
+    assert speed.startswith("**Fastest** single call: FK quick_lib (2 µs), next slow_lib (20)")
+    assert "Batched, per configuration at N = 100: FK quick_lib (0.5 µs)" in speed
+    accuracy = report_summary.accuracy_sentence(results, "walker6")
+    assert "quick_lib (1.0e-16 m)" in accuracy and "the least: slow_lib (3.0e-09 m)" in accuracy
+    ik = report_summary.ik_sentence(results, "walker6")
+    assert "one start: ref/closed, 100.0 %" in ik and "multi-start: no method of this kind ran" in ik
+    _rewrite_timing(out, "slow_lib")
+    speed = report_summary.speed_sentence(load_results(out), "walker6")
+    assert speed.startswith("**Fastest** single call: FK slow_lib (0.002 µs), next quick_lib (2)")
+    text = report.build_report(out)
+    assert "FK slow_lib (0.002 µs)" in text[text.index("### walker6\n"):text.index("### leg3\n")]
+
+
+def test_multi_start_methods_are_said_apart(tmp_path):
+    """A method whose ik_summary rows say 'multi-start' gets its own row and its own part of the sentence."""
+    out = write_synthetic(tmp_path)
+    summary = read_table(out / "ik_summary.csv")
+    summary.loc[(summary["library"] == "quick_lib") & (summary["method"] == "lm"), "note"] = "multi-start"
+    write_summary(summary.drop(columns="machine"), out / "ik_summary.csv",
+                  run_metadata(seed=1, profile="quick", step="ik"))
+    results = load_results(out)
+    rows = report_summary.ik_rows(results, "walker6")
+    assert "quick_lib (multi-start)" in rows and "quick_lib" not in rows and "ref" in rows
+    ik = report_summary.ik_sentence(results, "walker6")
+    assert "one start: ref/closed, 100.0 %" in ik and "multi-start: quick_lib/lm, 75.0 %" in ik
+    assert report_data.is_multi_start("roboticstoolbox", "lm_chan_restarts")  # multi_start.toml
+    assert report_data.is_multi_start("trac_ik", "speed") and not report_data.is_multi_start("trac_ik_x", "speed")
+    assert not report_data.is_multi_start("roboticstoolbox", "lm_chan")
+
+
+def test_a_reason_is_said_once(synthetic):
+    """A library whose every cell has the same reason is one line under the table; a long reason inside a
+    row with numbers is a numbered note."""
+    Cell = report_summary.Cell
+    reason = "not applicable: the left leg has no hip_yaw joint"
+    rows = {"a": [Cell("1.0", 1.0), Cell("2.0", 2.0)], "b": [Cell("3.0", 3.0), Cell(reason, None, True)],
+            "gpu": [Cell("not run: no GPU", None, True)] * 2}
+    table = report_summary.compact_table(rows, report_summary.ACCURACY_SPEED[:2])
+    text = table.markdown()
+    assert list(table.frame.index) == ["a", "b"] and table.frame.iloc[1, 1] == "(1)"
+    assert f"(1) {reason}" in text and "Not in the table (every cell would say the same): gpu: not run: no GPU" in text
+    assert text.count("not run: no GPU") == 1
+    summary = (synthetic / "REPORT.md").read_text()
+    summary = summary[summary.index("### walker6\n"):summary.index("### leg3\n")]
+    assert summary.count("not installed: absentdist") <= 2  # once per table, not once per cell
+
+
+def test_settings_each_library_was_given_are_listed_once(tmp_path):
+    out = write_synthetic(tmp_path)
+    runs = read_table(out / "ik_runs.csv", text_columns=list(RUN_TEXT_COLUMNS))
+    runs["settings_used"] = [f"tol 1e-5, {m}" for m in runs["method"]]
+    write_table(runs.drop(columns="machine"), out / "ik_runs.csv", run_metadata(seed=1, profile="quick", step="ik"))
+    text = sections.settings_section(load_results(out))
+    assert text.count("- **ref**") == 1 and "  - newton: tol 1e-5, newton" in text
+    assert "- **quick_lib**: lm: tol 1e-5, lm" in text
+
+
+def test_step_sections_plug_in_by_module_name(tmp_path, monkeypatch):
+    """A new step's section is its module's report_section(out, robots) when its table is there; a missing
+    table or module says 'not run'."""
+    import sys
+    import types
+
+    text = sections.step_section("Tracking", "bench.no_such_step:report_section", ("tracking_summary.csv",),
+                                 tmp_path, ["op3"])
+    assert text.startswith("## Tracking\n\nNot run: tracking_summary.csv not in this folder")
+    write_summary(pd.DataFrame(columns=list(SUMMARY_COLUMNS)), tmp_path / "tracking_summary.csv", {})
+    text = sections.step_section("Tracking", "bench.no_such_step:report_section", ("tracking_summary.csv",),
+                                 tmp_path, ["op3"])
+    assert "Not run: `bench.no_such_step:report_section` is not available" in text
+    fake = types.ModuleType("fake_tracking_step")
+    fake.report_section = lambda out_dir, robots: f"## Tracking\n\n{Path(out_dir).name}: {', '.join(robots)}\n"
+    monkeypatch.setitem(sys.modules, "fake_tracking_step", fake)
+    text = sections.step_section("Tracking", "fake_tracking_step:report_section", ("tracking_summary.csv",),
+                                 tmp_path, ["op3", "g1"])
+    assert text == f"## Tracking\n\n{tmp_path.name}: op3, g1\n"
