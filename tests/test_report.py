@@ -442,8 +442,7 @@ def test_sentences_come_from_the_data(tmp_path):
     _rewrite_timing(out, "slow_lib")
     speed = report_summary.speed_sentence(load_results(out), "walker6")
     assert speed.startswith("**Fastest** single call: FK slow_lib (0.002 µs), next quick_lib (2)")
-    text = report.build_report(out)
-    assert "FK slow_lib (0.002 µs)" in text[text.index("### walker6\n"):text.index("### leg3\n")]
+    assert "FK slow_lib (0.002 µs)" in report_summary.summary_markdown(load_results(out), "walker6")
 
 
 def test_multi_start_methods_are_said_apart(tmp_path):
