@@ -508,3 +508,19 @@ def test_step_sections_plug_in_by_module_name(tmp_path, monkeypatch):
     text = sections.step_section("Tracking", "fake_tracking_step:report_section", ("tracking_summary.csv",),
                                  tmp_path, ["op3", "g1"])
     assert text == f"## Tracking\n\n{tmp_path.name}: op3, g1\n"
+
+
+def test_fifteen_libraries_keep_apart_in_the_plots():
+    """15 libraries: 15 distinct (colour, marker) pairs, the first ten distinct hues, one legend entry each."""
+    libraries = [f"lib{i}" for i in range(15)]
+    colors = plots.library_colors(libraries)
+    styles = {(colors[lib], plots.library_marker(lib, colors)) for lib in libraries}
+    assert len(styles) == 15 and len({colors[lib] for lib in libraries[:10]}) == 10
+    assert plots.library_marker("lib0", colors) == "o" and plots.library_marker("lib12", colors) == "s"
+    rows = [summary_row(library=lib, library_version="1", robot="r", operation="ik", method="m", setting="default",
+                        workload="reachable", start_policy="nominal", metric=metric, value=value, unit=unit)
+            for i, lib in enumerate(libraries)
+            for metric, value, unit in (("success_rate", 5.0 * i, "%"), ("time_median", 1e-5 * (i + 1), "s"))]
+    figure = plots.ik_overview_figure(pd.DataFrame(rows), "r", "default", colors)
+    assert len(figure.legends[0].get_texts()) == 15 + 2
+    plots.plt.close(figure)

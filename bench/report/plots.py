@@ -1,11 +1,13 @@
 """The report's plots (matplotlib, Agg backend), drawn from the summary tables.
 
-Every library keeps one colour in every figure (`library_colors`); IK methods
-are told apart by marker, start policies by fill (nominal filled, random
-hollow). Time axes are logarithmic with labels in s / ms / µs / ns. Each
-`*_figure` function returns a matplotlib Figure (or None when there is
-nothing to draw); `figure_png` turns it into PNG bytes for an atomic write.
-"""
+Every library keeps one colour and one marker in every figure of a report
+(`library_colors`, `library_marker`: beyond ten libraries the next ten get
+tab20's light shades and squares, so fifteen stay apart). In the per-method
+figure, colour tells a library's methods apart inside its panel and the marker
+the workload family. Start policies by fill (nominal filled, random hollow).
+Time axes are logarithmic with labels in s / ms / µs / ns. Each `*_figure`
+function returns a matplotlib Figure (or None when there is nothing to draw);
+`figure_png` turns it into PNG bytes for an atomic write."""
 
 from __future__ import annotations
 
@@ -40,11 +42,26 @@ def _png(fig) -> bytes | None:
 
 
 def library_colors(libraries) -> dict[str, tuple]:
-    """One colour per library, in the given order: tab10 up to 10 libraries, tab20 up to 20,
-    then tab20 again (the marker still tells methods apart)."""
+    """One colour per library, in the given order, the same in every figure of a report: tab10 up to 10
+    libraries; beyond, tab20's dark shades first and then its light ones (so the first ten keep ten
+    distinct hues), cycling after 20 (library_markers then tells them apart)."""
     names = list(dict.fromkeys(libraries))
-    cmap = plt.get_cmap("tab10" if len(names) <= 10 else "tab20")
-    return {name: cmap(i % cmap.N) for i, name in enumerate(names)}
+    if len(names) <= 10:
+        cmap = plt.get_cmap("tab10")
+        return {name: cmap(i % 10) for i, name in enumerate(names)}
+    cmap = plt.get_cmap("tab20")
+    order = [*range(0, 20, 2), *range(1, 20, 2)]
+    return {name: cmap(order[i % 20]) for i, name in enumerate(names)}
+
+
+LIBRARY_MARKERS = ("o", "s", "^", "D")  # library i gets LIBRARY_MARKERS[i // 10]: a second ten's light shades differ
+
+
+def library_marker(library: str, colors: dict) -> str:
+    """The marker of a library: circles for the first ten of colors, squares for the next ten, ..."""
+    names = list(colors)
+    i = names.index(library) if library in colors else 0
+    return LIBRARY_MARKERS[(i // 10) % len(LIBRARY_MARKERS)]
 
 
 def seconds_label(seconds: float, _pos=None) -> str:
@@ -137,11 +154,13 @@ def ik_overview_figure(summary: pd.DataFrame, robot: str, profile: str, colors: 
     for ax, workload in zip(axes, workloads):
         part = best[best["workload"] == workload]
         for row in part.itertuples():
-            _point(ax, row.time_median, row.success_rate, colors.get(row.library, "0.5"), "o", row.start_policy)
+            _point(ax, row.time_median, row.success_rate, colors.get(row.library, "0.5"),
+                   library_marker(row.library, colors), row.start_policy)
         ax.set_title(f"{workload} targets", fontsize=10)
         _style_ik_axes(ax, best["time_median"])
     libraries = [lib for lib in colors if lib in set(best["library"])]
-    handles = [Line2D([], [], marker="o", linestyle="", color=colors[lib], label=lib) for lib in libraries]
+    handles = [Line2D([], [], marker=library_marker(lib, colors), linestyle="", color=colors[lib], label=lib)
+               for lib in libraries]
     _figure_legend(fig, handles + _start_handles())
     fig.suptitle(f"{robot}: IK success vs median time per solve, {profile} tolerances "
                  "(each library's best method per panel; up-left is better)", fontsize=11)
@@ -222,7 +241,7 @@ def timing_batch_figure(timing: pd.DataFrame, robot: str, colors: dict):
         for library, group in part.groupby("library", sort=False):
             group = group.sort_values("n")
             loop = (group["note"] == "python loop").all()
-            ax.plot(group["n"], group["value"], marker="o", linestyle="--" if loop else "-",
+            ax.plot(group["n"], group["value"], marker=library_marker(library, colors), linestyle="--" if loop else "-",
                     color=colors.get(library, "0.5"))
         ax.set_xscale("log")
         ax.xaxis.set_major_locator(FixedLocator(sizes))
@@ -234,7 +253,7 @@ def timing_batch_figure(timing: pd.DataFrame, robot: str, colors: dict):
     _time_axis(axes[0], "y", rows["value"])
     axes[0].set_ylabel("median time per configuration (log scale)")
     libraries = [lib for lib in colors if lib in set(rows["library"])]
-    handles = [Line2D([], [], color=colors[lib], marker="o", label=lib) for lib in libraries]
+    handles = [Line2D([], [], color=colors[lib], marker=library_marker(lib, colors), label=lib) for lib in libraries]
     handles += [Line2D([], [], color="0.3", linestyle="-", label="native batch"),
                 Line2D([], [], color="0.3", linestyle="--", label="python loop")]
     _figure_legend(fig, handles)
