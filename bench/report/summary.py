@@ -352,7 +352,7 @@ def _names(pairs: list[tuple[str, float]], fmt, unit: str, limit: int = 3) -> st
     """'a (1.0e-16 m)', or 'a, b and c (1.0e-16 m)' for a tie at the printed precision; '… and N others'."""
     best = fmt(pairs[0][1])
     tied = [name for name, value in pairs if fmt(value) == best]
-    shown = tied[:limit] + ([f"{len(tied) - limit} others"] if len(tied) > limit else [])
+    shown = tied[:limit] + ([f"{len(tied) - limit} other" + ("s" if len(tied) - limit > 1 else "")] if len(tied) > limit else [])
     names = shown[0] if len(shown) == 1 else ", ".join(shown[:-1]) + " and " + shown[-1]
     return f"{names} tie at {best}{unit}" if len(tied) > 1 else f"{names} ({best}{unit})"
 
