@@ -869,7 +869,9 @@ def target_table(frame: pd.DataFrame) -> pd.DataFrame:
 
 
 def _escaped(table: pd.DataFrame) -> str:
-    return table.map(lambda v: v.replace("|", "\\|") if isinstance(v, str) else v).to_markdown(index=False)
+    from .report.markdown import markdown_table
+
+    return markdown_table(table, index=False)
 
 
 def markdown(frame: pd.DataFrame, meta: dict, heading: str = "#") -> str:

@@ -21,7 +21,9 @@ def _read(out_dir: Path, name: str) -> pd.DataFrame | None:
 
 
 def _md(frame: pd.DataFrame, floatfmt: str = ".3g") -> str:
-    return frame.to_markdown(index=False, floatfmt=floatfmt)
+    from ..report.markdown import markdown_table
+
+    return markdown_table(frame, index=False, floatfmt=floatfmt)
 
 
 def _missing(name: str) -> str:

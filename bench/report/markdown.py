@@ -22,8 +22,13 @@ def escape_cell(value):
 
 
 def markdown_table(frame: pd.DataFrame, index: bool = True, floatfmt: str = "g") -> str:
-    """pandas → GitHub markdown (tabulate): empty cells as MISSING, '|' inside cells escaped."""
-    frame = frame.astype(object).where(frame.notna(), MISSING).map(escape_cell)
+    """pandas → GitHub markdown (tabulate): empty cells as MISSING, '|' inside cells escaped, floats in
+    floatfmt (also in a column with empty cells, which tabulate would otherwise print in full)."""
+    gaps = [c for c in frame.columns if frame[c].isna().any()]
+    frame = frame.astype(object)
+    for column in gaps:
+        frame[column] = [format(v, floatfmt) if isinstance(v, float) and v == v else v for v in frame[column]]
+    frame = frame.where(frame.notna(), MISSING).map(escape_cell)
     if index:
         frame.index = frame.index.map(escape_cell) if not isinstance(frame.index, pd.MultiIndex) else frame.index
     return frame.to_markdown(index=index, floatfmt=floatfmt)
