@@ -532,3 +532,19 @@ def test_one_markdown_table_writer():
     root = Path(__file__).resolve().parents[1] / "bench"
     callers = [p.relative_to(root).as_posix() for p in root.rglob("*.py") if ".to_markdown(" in p.read_text()]
     assert callers == ["report/markdown.py"]
+
+
+def test_fifteen_libraries_fit_the_summary(tmp_path, monkeypatch):
+    """15 libraries: every library is a row of both summary tables, no table grows past MAX_COLUMNS, the
+    fastest of them is named."""
+    many = {f"lib{i:02d}" if i else "ref": (1e-5 * (15 - i), 1e-6 * (15 - i), 1e-16 * i if i else None,
+                                            {"lm": 0.05 * (15 - i)}) for i in range(15)}  # ref: the baseline
+    monkeypatch.setitem(globals(), "LIBRARIES", many)
+    results = load_results(write_synthetic(tmp_path))
+    text = report_summary.summary_markdown(results, "walker6")
+    assert max(table_widths(text)) <= MAX_COLUMNS
+    assert len(results.libraries("walker6")) == 17  # + the absent and the broken library
+    for name in many:
+        assert text.count(f"| {name} ") == 2, name
+    assert "FK lib14 (10 µs), next lib13 (20)" in text
+    assert "one start: lib14/lm, 87.5 % at a median 450 µs per solve (the fastest of 2 libraries at 87.5 %)" in text
