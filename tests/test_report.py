@@ -501,7 +501,11 @@ def test_step_sections_plug_in_by_module_name(tmp_path, monkeypatch):
     write_summary(pd.DataFrame(columns=list(SUMMARY_COLUMNS)), tmp_path / "tracking_summary.csv", {})
     text = sections.step_section("Tracking", "bench.no_such_step:report_section", ("tracking_summary.csv",),
                                  tmp_path, ["op3"])
-    assert "Not run: `bench.no_such_step:report_section` is not available" in text
+    assert "Not run: `bench.no_such_step` is not in this checkout" in text
+    broken = types.ModuleType("broken_step")
+    monkeypatch.setitem(sys.modules, "broken_step", broken)
+    with pytest.raises(AttributeError):  # the module is there without its function: a bug, said by the report
+        sections.step_section("Tracking", "broken_step:report_section", ("tracking_summary.csv",), tmp_path, [])
     fake = types.ModuleType("fake_tracking_step")
     fake.report_section = lambda out_dir, robots: f"## Tracking\n\n{Path(out_dir).name}: {', '.join(robots)}\n"
     monkeypatch.setitem(sys.modules, "fake_tracking_step", fake)

@@ -512,14 +512,18 @@ def settings_section(results: Results) -> str:
 
 def step_section(title: str, target: str, tables: tuple[str, ...], out: Path, robots: list[str]) -> str:
     """A step's own section: target(out, robots) when its module imports and its tables are in out;
-    otherwise a section saying "not run" and why. An error inside target propagates (a bug)."""
+    otherwise (its table is not in out, or its module is not in this checkout) a section saying "not
+    run" and why. A module that exists but fails to import, a missing function or an error inside it
+    propagates (a bug: the report names the failed section)."""
     heading = f"## {title}"
     module, _, function = target.partition(":")
     missing = [name for name in tables if TABLES.get(name) is None or TABLES[name].path(out) is None]
     if missing:
         return f"{heading}\n\nNot run: {', '.join(missing)} not in this folder (`python -m bench run` writes it).\n"
     try:
-        render = getattr(importlib.import_module(module), function)
-    except (ImportError, AttributeError) as exc:
-        return f"{heading}\n\nNot run: `{target}` is not available in this checkout ({type(exc).__name__}: {exc}).\n"
-    return render(out, robots)
+        loaded = importlib.import_module(module)
+    except ModuleNotFoundError as exc:
+        if exc.name is None or not (module == exc.name or module.startswith(exc.name + ".")):
+            raise  # the step's module exists and imports something missing: a bug, not an absent step
+        return f"{heading}\n\nNot run: `{module}` is not in this checkout, so its section cannot be built.\n"
+    return getattr(loaded, function)(out, robots)
