@@ -427,6 +427,7 @@ def _rewrite_timing(out, fastest: str):
                                                                                    step="timing"))
 
 
+@pytest.mark.end_to_end
 def test_sentences_come_from_the_data(tmp_path):
     """The sentences name the library the CSVs make fastest/most accurate/most reliable: change the data and
     the sentence changes."""
@@ -445,6 +446,7 @@ def test_sentences_come_from_the_data(tmp_path):
     assert "FK slow_lib (0.002 µs)" in report_summary.summary_markdown(load_results(out), "walker6")
 
 
+@pytest.mark.end_to_end
 def test_multi_start_methods_are_said_apart(tmp_path):
     """A method whose ik_summary rows say 'multi-start' gets its own row and its own part of the sentence."""
     out = write_synthetic(tmp_path)
@@ -538,6 +540,7 @@ def test_one_markdown_table_writer():
     assert callers == ["report/markdown.py"]
 
 
+@pytest.mark.end_to_end
 def test_fifteen_libraries_fit_the_summary(tmp_path, monkeypatch):
     """15 libraries: every library is a row of both summary tables, no table grows past MAX_COLUMNS, the
     fastest of them is named."""
