@@ -12,7 +12,9 @@ import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, RaisingAdapter
 
 from bench import report
-from bench.report import data as report_data, sections
+from bench.report import cells, sections, sentences
+from bench.report import issues as report_issues
+from bench.report import data as report_data
 from bench.cli import main
 from bench.profiles import PROFILES
 from bench.runs.context import RunContext
@@ -128,7 +130,7 @@ def test_cli_report_command(results_dir, capsys):
 from bench.report import plots  # noqa: E402
 from bench.ik_protocol import RUN_COLUMNS  # noqa: E402
 from bench.report.data import load_results  # noqa: E402
-from bench.report.summary import COLUMNS, summary_table  # noqa: E402
+from bench.report.cells import COLUMNS, summary_table  # noqa: E402
 from bench.ik_protocol import RUN_TEXT_COLUMNS  # noqa: E402
 from bench.results import SUMMARY_COLUMNS, summary_row  # noqa: E402
 
@@ -284,7 +286,7 @@ def test_failure_kinds_and_library_messages_are_issues(synthetic):
     issues = text[text.index("## Known library issues"):]
     assert ("**slow_lib/qp**: walker6: 40 of 48 reachable/near-singular solves fail (83.3 %): accuracy 40; "
             "the library says 'max_iter 100 reached' ×40.") in issues  # messages differing in numbers group
-    assert "bench/adapters/known_issues.toml" in issues and sections.known_issues()[0][0] in issues
+    assert "bench/adapters/known_issues.toml" in issues and report_issues.known_issues()[0][0] in issues
 
 
 def test_report_without_per_solve_table(synthetic, tmp_path):
@@ -433,15 +435,15 @@ def test_sentences_come_from_the_data(tmp_path):
     the sentence changes."""
     out = write_synthetic(tmp_path)
     results = load_results(out)
-    speed = report_summary.speed_sentence(results, "walker6")
+    speed = sentences.speed_sentence(results, "walker6")
     assert speed.startswith("**Fastest** single call: FK quick_lib (2 µs), next slow_lib (20)")
     assert "Batched, per configuration at N = 100: FK quick_lib (0.5 µs)" in speed
-    accuracy = report_summary.accuracy_sentence(results, "walker6")
+    accuracy = sentences.accuracy_sentence(results, "walker6")
     assert "quick_lib (1.0e-16 m)" in accuracy and "the least: slow_lib (3.0e-09 m)" in accuracy
-    ik = report_summary.ik_sentence(results, "walker6")
+    ik = sentences.ik_sentence(results, "walker6")
     assert "one start: ref/closed, 100.0 %" in ik and "multi-start: no method of this kind ran" in ik
     _rewrite_timing(out, "slow_lib")
-    speed = report_summary.speed_sentence(load_results(out), "walker6")
+    speed = sentences.speed_sentence(load_results(out), "walker6")
     assert speed.startswith("**Fastest** single call: FK slow_lib (0.002 µs), next quick_lib (2)")
     assert "FK slow_lib (0.002 µs)" in report_summary.summary_markdown(load_results(out), "walker6")
 
@@ -455,9 +457,9 @@ def test_multi_start_methods_are_said_apart(tmp_path):
     write_summary(summary.drop(columns="machine"), out / "ik_summary.csv",
                   run_metadata(seed=1, profile="quick", step="ik"))
     results = load_results(out)
-    rows = report_summary.ik_rows(results, "walker6")
+    rows = cells.ik_rows(results, "walker6")
     assert "quick_lib (multi-start)" in rows and "quick_lib" not in rows and "ref" in rows
-    ik = report_summary.ik_sentence(results, "walker6")
+    ik = sentences.ik_sentence(results, "walker6")
     assert "one start: ref/closed, 100.0 %" in ik and "multi-start: quick_lib/lm, 75.0 %" in ik
     assert report_data.is_multi_start("roboticstoolbox", "lm_chan_restarts")  # multi_start.toml
     assert report_data.is_multi_start("trac_ik", "speed") and not report_data.is_multi_start("trac_ik_x", "speed")
@@ -467,11 +469,11 @@ def test_multi_start_methods_are_said_apart(tmp_path):
 def test_a_reason_is_said_once(synthetic):
     """A library whose every cell has the same reason is one line under the table; a long reason inside a
     row with numbers is a numbered note."""
-    Cell = report_summary.Cell
+    Cell = cells.Cell
     reason = "not applicable: the left leg has no hip_yaw joint"
     rows = {"a": [Cell("1.0", 1.0), Cell("2.0", 2.0)], "b": [Cell("3.0", 3.0), Cell(reason, None, True)],
             "gpu": [Cell("not run: no GPU", None, True)] * 2}
-    table = report_summary.compact_table(rows, report_summary.ACCURACY_SPEED[:2])
+    table = cells.compact_table(rows, cells.ACCURACY_SPEED[:2])
     text = table.markdown()
     assert list(table.frame.index) == ["a", "b"] and table.frame.iloc[1, 1] == "(1)"
     assert f"(1) {reason}" in text and "Not in the table (every cell would say the same): gpu: not run: no GPU" in text

@@ -1,10 +1,10 @@
 """results/REPORT.md and its plots, generated from the CSVs (never hand-edited): `python -m bench report`.
 
 Order: title and run line; the table of contents; the summary (per robot: generated sentences and
-two compact tables, bench/report/summary.py); the per-robot detail (conformance, timing, IK tables
+two compact tables, bench/report/summary.py, sentences.py, cells.py); the per-robot detail (conformance, timing, IK tables
 and plots, bench/report/sections.py); the new steps' sections (data.STEP_SECTIONS: tracking,
 whole-body, IK budget, each "not run" when its module or table is absent); the sections of
-data.EXTRA_SECTIONS (scaling, the lecture's, the fast paths'); known library issues; how the IK
+data.EXTRA_SECTIONS (scaling, the lecture's, the fast paths'); known library issues (issues.py); how the IK
 numbers are made; what each library was given; machine and versions. Robots and libraries are
 whatever the CSVs hold.
 
@@ -37,14 +37,14 @@ def extra_section_functions() -> list[tuple[str, object]]:
 def render_report(out: Path) -> tuple[str, list[str]]:
     """The markdown of REPORT.md and the sections that failed ("name: error"), writing the plots into
     out as a side effect. A failing section is replaced by a line saying why."""
-    from . import data, plots, sections
+    from . import data, issues, plots, sections
     from .markdown import table_of_contents
 
     out = Path(out)
     results = data.load_results(out)
     robots = results.robots()
     colors = plots.library_colors(results.libraries())
-    messages = sections.failure_messages(results.runs)
+    messages = issues.failure_messages(results.runs)
     failures: list[str] = []
 
     def section(name: str, render) -> str:
@@ -68,7 +68,7 @@ def render_report(out: Path) -> tuple[str, list[str]]:
     body += [section(target, lambda t=target, n=title, f=files: sections.step_section(n, t, f, out, robots))
              for title, target, files in data.STEP_SECTIONS]
     body += [section(target, lambda f=function: f(out)) for target, function in extra_section_functions()]
-    body += [section("known library issues", lambda: sections.issues_section(results, messages)),
+    body += [section("known library issues", lambda: issues.issues_section(results, messages)),
              section("IK method", lambda: sections.ik_method_section(results)),
              section("settings", lambda: sections.settings_section(results)),
              sections.machine_section(results)]
