@@ -1,9 +1,10 @@
 """The report's sections, each a function of the loaded Results returning markdown.
 
 The per-robot detail (conformance, timing, IK tables and plots) comes after the
-summary (bench/report/summary.py); then (after the known library issues,
-issues.py) how the IK numbers are made, what each library was given, the
-machine and versions, and the new steps' sections (step_section). Every time is in µs:
+summary (bench/report/summary.py); the closing sections say how the IK
+numbers are made, what each library was given, the machine and versions;
+step_section plugs in a new step's own section (the known library issues are
+issues.py's). Every time is in µs:
 per call for single calls and IK solves, per configuration (call time / N) for
 batched calls. No table has more than markdown.MAX_COLUMNS columns.
 """
