@@ -4,11 +4,17 @@ from __future__ import annotations
 
 import os
 from dataclasses import replace
+from pathlib import Path
+
+import pandas as pd
 
 import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, RaisingAdapter
 
 from bench import report
+from bench.report import cells, sections, sentences
+from bench.report import issues as report_issues
+from bench.report import data as report_data
 from bench.cli import main
 from bench.profiles import PROFILES
 from bench.runs.context import RunContext
@@ -16,7 +22,7 @@ from bench.runs.runner import Step, run_steps
 from bench.conformance import run_conformance
 from bench.ik_protocol import IKProtocolSettings, run_ik_protocol, summarize_runs
 from bench.results import read_table, run_metadata, write_summary, write_table
-from bench.timing_results import timing_frame
+from bench.measure.timing_results import timing_frame
 from robots import get_robot_spec
 
 SPEC = get_robot_spec("op3")
@@ -60,9 +66,10 @@ def results_dir(tmp_path_factory, tiny_reachable):
 def test_report_has_every_section(results_dir):
     """The end-to-end report on real (fake-adapter) steps has the summary, the robot's sections and the issues."""
     text = (results_dir / "REPORT.md").read_text()
-    for heading in ("## Summary", "### op3", "## Robot: op3", "### op3: conformance", "### op3: timing",
-                    "### op3: inverse kinematics", "#### op3, default tolerances, reachable targets",
-                    "## Known library issues", "## How the IK numbers are made", "## Machine and versions"):
+    for heading in ("## Contents", "## Summary", "### op3", "## Detail: op3", "### op3: conformance",
+                    "### op3: timing", "### op3: inverse kinematics", "#### op3, default tolerances, reachable targets",
+                    "## Known library issues", "## How the IK numbers are made", "## What each library was given",
+                    "## Machine and versions"):
         assert heading in text, heading
     assert "Intel" in text or "AMD" in text or "cpu" in text
     assert "not run: no GPU" in text  # unavailable libraries are cells, not gaps
@@ -90,16 +97,16 @@ def test_report_without_results_says_what_to_run(tmp_path):
 
 def test_plot_names_of_free_text_robots():
     """Robot names from user files become safe PNG names (same name for the same robot)."""
-    assert report.plot_name("timing_batch", "op3") == "timing_batch_op3.png"
-    assert report.plot_name("ik_methods", "my robot (v2)", "default") == "ik_methods_my_robot_v2_default.png"
+    assert sections.plot_name("timing_batch", "op3") == "timing_batch_op3.png"
+    assert sections.plot_name("ik_methods", "my robot (v2)", "default") == "ik_methods_my_robot_v2_default.png"
 
 
 def test_fmt_time():
     """Times get a readable unit and 3 significant digits."""
-    assert report.fmt_time(1.234e-7) == "123 ns"
-    assert report.fmt_time(2.5e-5) == "25 µs"
-    assert report.fmt_time(0.5) == "500 ms"
-    assert report.fmt_time(float("nan")) == report.MISSING
+    assert sections.fmt_time(1.234e-7) == "123 ns"
+    assert sections.fmt_time(2.5e-5) == "25 µs"
+    assert sections.fmt_time(0.5) == "500 ms"
+    assert sections.fmt_time(float("nan")) == report_data.MISSING
 
 
 def test_cli_report_command(results_dir, capsys):
@@ -120,11 +127,12 @@ def test_cli_report_command(results_dir, capsys):
 
 # -- synthetic results: two robots (one with 3-joint legs), five libraries --------------------
 
-from bench import plots  # noqa: E402
+from bench.report import plots  # noqa: E402
 from bench.ik_protocol import RUN_COLUMNS  # noqa: E402
-from bench.report_data import load_results  # noqa: E402
-from bench.report_summary import COLUMNS, summary_table  # noqa: E402
-from bench.results import summary_row  # noqa: E402
+from bench.report.data import load_results  # noqa: E402
+from bench.report.cells import COLUMNS, summary_table  # noqa: E402
+from bench.ik_protocol import RUN_TEXT_COLUMNS  # noqa: E402
+from bench.results import SUMMARY_COLUMNS, summary_row  # noqa: E402
 
 ROBOTS = {"walker6": 6, "leg3": 3}  # robot -> joints per leg (leg3: position-only IK)
 # library -> (FK s per call, batched s per config, FK deviation vs the reference, {method: share of failures})
@@ -257,14 +265,16 @@ def test_summary_cells_and_best_marking(synthetic):
 def test_every_robot_gets_a_section_and_position_only_is_said(synthetic):
     """Both robots have a summary and a section; the 3-joint legs are reported as position-only IK."""
     text = (synthetic / "REPORT.md").read_text()
-    assert text.index("## Summary") < text.index("## Robot: walker6") < text.index("## Robot: leg3")
+    assert text.index("## Summary") < text.index("## Detail: walker6") < text.index("## Detail: leg3")
     for robot in ROBOTS:
-        for heading in (f"### {robot}\n", f"### {robot}: summary", f"### {robot}: conformance",
+        assert text.count(f"### {robot}\n") == 1  # each robot's summary appears once
+        for heading in (f"### {robot}\n", f"### {robot}: conformance",
                         f"### {robot}: timing", f"### {robot}: inverse kinematics"):
             assert heading in text, heading
-    leg3 = text[text.index("## Robot: leg3"):]
+    leg3 = text[text.index("### leg3\n"):text.index("## Detail: walker6")] + text[text.index("## Detail: leg3"):]
     assert "left leg 3 joints" in leg3 and "**positions only**" in leg3 and "| position only" in leg3
-    walker = text[text.index("## Robot: walker6"):text.index("## Robot: leg3")]
+    walker = text[text.index("### walker6\n"):text.index("### leg3\n")] + text[text.index("## Detail: walker6"):
+                                                                            text.index("## Detail: leg3")]
     assert "full 6-D sole poses" in walker and "position only" not in walker
     assert "↓ lower is better, ↑ higher is better" in text
     assert "µs per call" in text and "µs per configuration" in text
@@ -276,7 +286,7 @@ def test_failure_kinds_and_library_messages_are_issues(synthetic):
     issues = text[text.index("## Known library issues"):]
     assert ("**slow_lib/qp**: walker6: 40 of 48 reachable/near-singular solves fail (83.3 %): accuracy 40; "
             "the library says 'max_iter 100 reached' ×40.") in issues  # messages differing in numbers group
-    assert "bench/adapters/known_issues.toml" in issues and report.known_issues()[0][0] in issues
+    assert "bench/adapters/known_issues.toml" in issues and report_issues.known_issues()[0][0] in issues
 
 
 def test_report_without_per_solve_table(synthetic, tmp_path):
@@ -289,7 +299,7 @@ def test_report_without_per_solve_table(synthetic, tmp_path):
     assert _column(table, "near-sing. success").tolist()[:3] == ["**75.0 (aligned)**", "50.0 (aligned)",
                                                                  "0.0 (aligned)"]
     text = report.build_report(out)
-    assert "which this folder does not hold" in text and "library says" not in text
+    assert "the folder has no per-solve table" in text  # the settings section says why it is empty
     assert "**slow_lib/qp**: walker6: 40 of 48 reachable/near-singular solves fail (83.3 %): accuracy 40." in text
 
 
@@ -333,16 +343,16 @@ def test_conformance_of_one_library_says_two_are_needed(tmp_path):
     meta = run_metadata(seed=1, profile="quick", step="conformance") | {"robots": ["solo"], "libraries": ["ref"]}
     write_table(pd.DataFrame(columns=list(_conformance("x")[0])), tmp_path / "conformance.csv", meta)
     text = report.build_report(tmp_path)
-    assert "it needs two or more, and this run had only ref" in text and "## Robot: solo" in text
-    summary = text[text.index("## Summary"):text.index("## Robot: solo")]
-    assert "needs ≥ 2 libraries" in summary and "Not in this table: timing, IK" in summary
+    assert "it needs two or more, and this run had only ref" in text and "## Detail: solo" in text
+    summary = text[text.index("## Summary"):text.index("## Detail: solo")]
+    assert "needs ≥ 2 libraries" in summary and "Not in these tables: timing, IK" in summary
     assert "µs/call" not in summary  # the legend describes only the columns shown
 
 
 def test_failing_section_is_reported_and_fails_the_step(synthetic, tmp_path, monkeypatch):
     """A section raising on the data is named in REPORT.md and makes write_report (and the step) fail."""
     out = write_synthetic(tmp_path)
-    monkeypatch.setattr(report, "EXTRA_SECTIONS", ("json:loads",))  # loads(Path) raises TypeError
+    monkeypatch.setattr(report_data, "EXTRA_SECTIONS", ("json:loads",))  # loads(Path) raises TypeError
     with pytest.raises(report.ReportError, match="json:loads: TypeError"):
         report.write_report(out)
     assert "_Section json:loads could not be built: TypeError" in (out / "REPORT.md").read_text()
@@ -353,7 +363,7 @@ def test_failing_section_is_reported_and_fails_the_step(synthetic, tmp_path, mon
 
 def test_unimportable_section_module_is_an_error(tmp_path, monkeypatch):
     """A section module that does not exist is an ImportError, not a silently skipped section."""
-    monkeypatch.setattr(report, "EXTRA_SECTIONS", ("bench.no_such_section:report_section",))
+    monkeypatch.setattr(report_data, "EXTRA_SECTIONS", ("bench.no_such_section:report_section",))
     with pytest.raises(ModuleNotFoundError):
         report.build_report(tmp_path)
 
@@ -375,6 +385,175 @@ def test_merged_timings_name_their_machine(tmp_path):
     meta = run_metadata(seed=1, profile="quick", step="timing")
     write_summary(pd.DataFrame(timing), out / "timing.csv", meta)
     text = report.build_report(out)
-    section = text[text.index("timing", text.index("## Robot:")):]
+    section = text[text.index("timing", text.index("## Detail:")):]
     assert "Timings from 2 machines" in section
     assert "box-a" in section and "box-b" in section
+
+
+# -- the opening: contents, generated sentences, compact tables -------------------------------
+
+from bench.report import summary as report_summary  # noqa: E402
+from bench.report.markdown import MAX_COLUMNS, table_of_contents, table_widths  # noqa: E402
+
+
+def test_report_opens_with_contents_linking_every_section(synthetic):
+    """The table of contents comes before the summary and links every ## and ### heading."""
+    text = (synthetic / "REPORT.md").read_text()
+    assert text.index("## Contents") < text.index("## Summary")
+    contents = text[text.index("## Contents"):text.index("## Summary")]
+    for heading in ("Summary", "walker6", "leg3", "Detail: walker6", "walker6: timing", "Known library issues",
+                    "What each library was given", "Machine and versions", "Tracking"):
+        assert f"[{heading}](#" in contents, heading
+    assert "](#detail-walker6)" in contents and "](#walker6-inverse-kinematics)" in contents
+
+
+def test_contents_anchors_follow_github():
+    toc = table_of_contents("## A: b\n### x\n## Fast-path targets\n### x\n```\n## not a heading\n```\n")
+    assert "- [A: b](#a-b)" in toc and "  - [x](#x)" in toc and "  - [x](#x-1)" in toc
+    assert "not a heading" not in toc
+
+
+def test_no_table_is_wider_than_a_screen(synthetic):
+    """Every table of the report's own sections has at most MAX_COLUMNS columns."""
+    text = (synthetic / "REPORT.md").read_text()
+    widths = table_widths(text)
+    assert len(widths) > 10 and max(widths) <= MAX_COLUMNS, widths
+    assert table_widths("| a | b |\n|---|---|\n| 1 | 2 |\n") == [2]
+
+
+def _rewrite_timing(out, fastest: str):
+    """timing.csv with `fastest` 100× faster than every other library on every case."""
+    frame = read_table(out / "timing.csv")
+    frame.loc[frame["library"] == fastest, "value"] /= 1e4
+    write_summary(frame.drop(columns="machine"), out / "timing.csv", run_metadata(seed=1, profile="quick",
+                                                                                   step="timing"))
+
+
+@pytest.mark.end_to_end
+def test_sentences_come_from_the_data(tmp_path):
+    """The sentences name the library the CSVs make fastest/most accurate/most reliable: change the data and
+    the sentence changes."""
+    out = write_synthetic(tmp_path)
+    results = load_results(out)
+    speed = sentences.speed_sentence(results, "walker6")
+    assert speed.startswith("**Fastest** single call: FK quick_lib (2 µs), next slow_lib (20)")
+    assert "Batched, per configuration at N = 100: FK quick_lib (0.5 µs)" in speed
+    accuracy = sentences.accuracy_sentence(results, "walker6")
+    assert "quick_lib (1.0e-16 m)" in accuracy and "the least: slow_lib (3.0e-09 m)" in accuracy
+    ik = sentences.ik_sentence(results, "walker6")
+    assert "one start: ref/closed, 100.0 %" in ik and "multi-start: no method of this kind ran" in ik
+    _rewrite_timing(out, "slow_lib")
+    speed = sentences.speed_sentence(load_results(out), "walker6")
+    assert speed.startswith("**Fastest** single call: FK slow_lib (0.002 µs), next quick_lib (2)")
+    assert "FK slow_lib (0.002 µs)" in report_summary.summary_markdown(load_results(out), "walker6")
+
+
+@pytest.mark.end_to_end
+def test_multi_start_methods_are_said_apart(tmp_path):
+    """A method whose ik_summary rows say 'multi-start' gets its own row and its own part of the sentence."""
+    out = write_synthetic(tmp_path)
+    summary = read_table(out / "ik_summary.csv")
+    summary.loc[(summary["library"] == "quick_lib") & (summary["method"] == "lm"), "note"] = "multi-start"
+    write_summary(summary.drop(columns="machine"), out / "ik_summary.csv",
+                  run_metadata(seed=1, profile="quick", step="ik"))
+    results = load_results(out)
+    rows = cells.ik_rows(results, "walker6")
+    assert "quick_lib (multi-start)" in rows and "quick_lib" not in rows and "ref" in rows
+    ik = sentences.ik_sentence(results, "walker6")
+    assert "one start: ref/closed, 100.0 %" in ik and "multi-start: quick_lib/lm, 75.0 %" in ik
+    assert report_data.is_multi_start("roboticstoolbox", "lm_chan_restarts")  # multi_start.toml
+    assert report_data.is_multi_start("trac_ik", "speed") and not report_data.is_multi_start("trac_ik_x", "speed")
+    assert not report_data.is_multi_start("roboticstoolbox", "lm_chan")
+
+
+def test_a_reason_is_said_once(synthetic):
+    """A library whose every cell has the same reason is one line under the table; a long reason inside a
+    row with numbers is a numbered note."""
+    Cell = cells.Cell
+    reason = "not applicable: the left leg has no hip_yaw joint"
+    rows = {"a": [Cell("1.0", 1.0), Cell("2.0", 2.0)], "b": [Cell("3.0", 3.0), Cell(reason, None, True)],
+            "gpu": [Cell("not run: no GPU", None, True)] * 2}
+    table = cells.compact_table(rows, cells.ACCURACY_SPEED[:2])
+    text = table.markdown()
+    assert list(table.frame.index) == ["a", "b"] and table.frame.iloc[1, 1] == "(1)"
+    assert f"(1) {reason}" in text and "Not in the table (every cell would say the same): gpu: not run: no GPU" in text
+    assert text.count("not run: no GPU") == 1
+    summary = (synthetic / "REPORT.md").read_text()
+    summary = summary[summary.index("### walker6\n"):summary.index("### leg3\n")]
+    assert summary.count("not installed: absentdist") <= 2  # once per table, not once per cell
+
+
+def test_settings_each_library_was_given_are_listed_once(tmp_path):
+    out = write_synthetic(tmp_path)
+    runs = read_table(out / "ik_runs.csv", text_columns=list(RUN_TEXT_COLUMNS))
+    runs["settings_used"] = [f"tol 1e-5, {m}" for m in runs["method"]]
+    write_table(runs.drop(columns="machine"), out / "ik_runs.csv", run_metadata(seed=1, profile="quick", step="ik"))
+    text = sections.settings_section(load_results(out))
+    assert text.count("- **ref**") == 1 and "  - newton: tol 1e-5, newton" in text
+    assert "- **quick_lib**: lm: tol 1e-5, lm" in text
+
+
+def test_step_sections_plug_in_by_module_name(tmp_path, monkeypatch):
+    """A new step's section is its module's report_section(out, robots) when its table is there; a missing
+    table or module says 'not run'."""
+    import sys
+    import types
+
+    text = sections.step_section("Tracking", "bench.no_such_step:report_section", ("tracking_summary.csv",),
+                                 tmp_path, ["op3"])
+    assert text.startswith("## Tracking\n\nNot run: tracking_summary.csv not in this folder")
+    write_summary(pd.DataFrame(columns=list(SUMMARY_COLUMNS)), tmp_path / "tracking_summary.csv", {})
+    text = sections.step_section("Tracking", "bench.no_such_step:report_section", ("tracking_summary.csv",),
+                                 tmp_path, ["op3"])
+    assert "Not run: `bench.no_such_step` is not in this checkout" in text
+    broken = types.ModuleType("broken_step")
+    monkeypatch.setitem(sys.modules, "broken_step", broken)
+    with pytest.raises(AttributeError):  # the module is there without its function: a bug, said by the report
+        sections.step_section("Tracking", "broken_step:report_section", ("tracking_summary.csv",), tmp_path, [])
+    fake = types.ModuleType("fake_tracking_step")
+    fake.report_section = lambda out_dir, robots: f"## Tracking\n\n{Path(out_dir).name}: {', '.join(robots)}\n"
+    monkeypatch.setitem(sys.modules, "fake_tracking_step", fake)
+    text = sections.step_section("Tracking", "fake_tracking_step:report_section", ("tracking_summary.csv",),
+                                 tmp_path, ["op3", "g1"])
+    assert text == f"## Tracking\n\n{tmp_path.name}: op3, g1\n"
+
+
+def test_fifteen_libraries_keep_apart_in_the_plots():
+    """15 libraries: 15 distinct (colour, marker) pairs, the first ten distinct hues, one legend entry each."""
+    libraries = [f"lib{i}" for i in range(15)]
+    colors = plots.library_colors(libraries)
+    styles = {(colors[lib], plots.library_marker(lib, colors)) for lib in libraries}
+    assert len(styles) == 15 and len({colors[lib] for lib in libraries[:10]}) == 10
+    assert plots.library_marker("lib0", colors) == "o" and plots.library_marker("lib12", colors) == "s"
+    rows = [summary_row(library=lib, library_version="1", robot="r", operation="ik", method="m", setting="default",
+                        workload="reachable", start_policy="nominal", metric=metric, value=value, unit=unit)
+            for i, lib in enumerate(libraries)
+            for metric, value, unit in (("success_rate", 5.0 * i, "%"), ("time_median", 1e-5 * (i + 1), "s"))]
+    figure = plots.ik_overview_figure(pd.DataFrame(rows), "r", "default", colors)
+    assert len(figure.legends[0].get_texts()) == 15 + 2
+    plots.plt.close(figure)
+
+
+def test_one_markdown_table_writer():
+    """Markdown tables are written in one place (bench/report/markdown.py): no other module calls
+    DataFrame.to_markdown, so escaping '|' is done once."""
+    root = Path(__file__).resolve().parents[1] / "bench"
+    callers = [p.relative_to(root).as_posix() for p in root.rglob("*.py") if ".to_markdown(" in p.read_text()]
+    assert callers == ["report/markdown.py"]
+
+
+@pytest.mark.end_to_end
+def test_fifteen_libraries_fit_the_summary(tmp_path, monkeypatch):
+    """15 libraries: every library is a row of both summary tables, no table grows past MAX_COLUMNS, the
+    fastest of them is named."""
+    many = {f"lib{i:02d}" if i else "ref": (1e-5 * (15 - i), 1e-6 * (15 - i), 1e-16 * i if i else None,
+                                            {"lm": 0.05 * (15 - i)}) for i in range(15)}  # ref: the baseline
+    monkeypatch.setitem(globals(), "LIBRARIES", many)
+    results = load_results(write_synthetic(tmp_path))
+    text = report_summary.summary_markdown(results, "walker6")
+    assert max(table_widths(text)) <= MAX_COLUMNS
+    assert len(results.libraries("walker6")) == 17  # + the absent and the broken library
+    for name in many:
+        assert text.count(f"| {name} ") == 2, name
+    assert "FK lib14 (10 µs), next lib13 (20)" in text
+    assert "one start: lib14/lm, 87.5 % at a median 450 µs per solve (the fastest of 2 libraries at 87.5 %)" in text
