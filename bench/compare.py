@@ -132,7 +132,7 @@ def ik_measures(folder: Path) -> list[pd.DataFrame]:
 
 def wholebody_measures(folder: Path) -> list[pd.DataFrame]:
     """Whole-body IK (bench/steps/wholebody): success_rate (n = n_solves), time_median, stance slip."""
-    frame = _long(folder / "wholebody_summary.csv")
+    frame = _long(folder, "wholebody_summary.csv")
     if frame is None:
         return []
     key = [c for c in CASE if c != "operation"]
