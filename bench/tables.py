@@ -142,7 +142,7 @@ TABLE_LIST = (
           gzip=True, owner="bench.steps.tracking"),
     _long("tracking_summary.csv", "one tracking case (library, method, mode, trajectory) and metric", "tracking"),
     Table("wholebody_runs.csv", "one whole-body IK solve", "wholebody", float_format=PER_SOLVE_FLOATS,
-          owner="bench.steps.wholebody"),
+          owner="bench.steps.wholebody.measure"),
     _long("wholebody_summary.csv", "one whole-body case and metric", "wholebody"),
     Table("lecture_jacobian_speeds.csv", "one posture × approach of the lecture's joint-velocity experiment",
           "lecture",
