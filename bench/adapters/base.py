@@ -82,6 +82,7 @@ class Adapter(ABC):
     ik_batch_methods: tuple[str, ...] = ()
     # why ik_methods is empty for this robot (the IK tables' status), when it is
     ik_unsupported: str = "not supported: no IK"
+    step_methods: tuple[str, ...] = ()  # methods of ik_step (one differential step per control tick)
 
     def __init__(self, spec):
         self.spec = spec
@@ -143,3 +144,10 @@ class Adapter(ABC):
 
     def center_of_mass(self, q: np.ndarray) -> np.ndarray:
         raise NotSupported(f"{self.name}: centre of mass not supported")
+
+    def ik_step(self, target: np.ndarray, frame: str, q: np.ndarray, dt: float, method: str,
+                orientation: bool = True) -> IKOutcome:
+        """One differential IK step of duration dt from q toward target (4×4, root frame), with
+        the library's velocity limits where it has them: the control-loop use of pink, mink and
+        PlaCo (the tracking step). orientation False: position-only task."""
+        raise NotSupported(f"{self.name}: no one-step IK API")

@@ -43,7 +43,7 @@ import numpy as np
 from ._common import (JointMap, as_configuration, as_pose, check_method, frame_list, geometry_free_urdf,
                       import_reason, iterate_to_target, reference_joint_limits, reference_joint_names, require,
                       tolerance_text, unknown_frame)
-from .base import Adapter, Capabilities, IKOutcome, IKSettings
+from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
 
 COMPILER = {"fusestatic": "false", "discardvisual": "true", "boundinertia": "1e-12"}
 QP_SOLVER = "daqp"
@@ -77,6 +77,7 @@ class MinkAdapter(Adapter):
     library = "mink"
     capabilities = Capabilities(batched=False, mass=True, ik_joint_limits=True)
     ik_methods = tuple(DAMPING)
+    step_methods = ("qp_daqp",)
 
     @classmethod
     def unavailable_reason(cls) -> str:
@@ -169,3 +170,29 @@ class MinkAdapter(Adapter):
                 f"solver {QP_SOLVER}, dt {DT:g}, damping {DAMPING[method]:g} ({DAMPING_LABEL[method]}), "
                 "no velocity limit, MuJoCo compiler fusestatic=false"
             ))
+
+    def ik_step(self, target, frame: str, q, dt: float, method: str = "qp_daqp", orientation: bool = True) -> IKOutcome:
+        """One solve_ik with the tick's dt, ConfigurationLimit and VelocityLimit (the URDF's
+        <limit velocity>, which MuJoCo does not read: passed by joint name; 0 = none), integrated."""
+        if method not in self.step_methods:
+            raise NotSupported(f"{self.name}: one-step method {method!r} not offered; use one of {self.step_methods}")
+        self.body_id(frame)  # ValueError naming an unknown frame
+        mink = self.mink
+        if not hasattr(self, "_velocity_limit"):
+            root = ET.fromstring(self.spec.urdf.read_text())
+            speeds = {j.get("name"): float(j.find("limit").get("velocity", 0)) for j in root.iter("joint")
+                      if j.find("limit") is not None and j.get("name") in self.joint_names}
+            self._velocity_limit = mink.VelocityLimit(self.model, {n: v for n, v in speeds.items() if v > 0})
+        orientation_cost = ORIENTATION_COST if orientation else 0.0
+        task = mink.FrameTask(frame, "body", position_cost=POSITION_COST, orientation_cost=orientation_cost)
+        conf = mink.Configuration(self.model, self._qpos(q))
+        T_base = body_pose(conf.data, self.base)
+        task.set_target(mink.SE3.from_matrix(T_base @ as_pose(target)))
+        v = mink.solve_ik(conf, [task], dt, QP_SOLVER, damping=DAMPING[method],
+                          limits=self.limits + [self._velocity_limit])
+        conf.integrate_inplace(v, dt)
+        return IKOutcome(q=self.q_map.gather(np.array(conf.q)), library_success=True, iterations=1,
+                         settings_used=f"one solve_ik, dt {dt:g} s, FrameTask(body, position_cost {POSITION_COST:g}, "
+                                       f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.95), "
+                                       f"VelocityLimit (URDF), solver {QP_SOLVER}, damping {DAMPING[method]:g}")
+

@@ -50,6 +50,7 @@ class PinkAdapter(Adapter):
     library = "pin-pink"
     capabilities = Capabilities(batched=False, mass=False, ik_joint_limits=True)
     ik_methods = ("qp_daqp",)
+    step_methods = ("qp_daqp",)
 
     @classmethod
     def unavailable_reason(cls) -> str:
@@ -111,3 +112,20 @@ class PinkAdapter(Adapter):
                 f"time limit {settings.time_limit:g} s, FrameTask(position_cost {POSITION_COST:g}, "
                 f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.5, default), "
                 f"solver {QP_SOLVER}, dt {DT:g}, damping 1e-12 (default), no velocity limit"))
+
+    def ik_step(self, target, frame: str, q, dt: float, method: str = "qp_daqp", orientation: bool = True) -> IKOutcome:
+        """One solve_ik with the tick's dt, ConfigurationLimit and VelocityLimit(model) (the URDF's
+        velocity limits, model.velocityLimit), then integrate_inplace(v, dt): pink's control loop."""
+        check_method(self, method)
+        self._check_frame(frame)
+        orientation_cost = ORIENTATION_COST if orientation else 0.0
+        task = self.pink.FrameTask(frame, position_cost=POSITION_COST, orientation_cost=orientation_cost)
+        task.set_target(self.pin.SE3(as_pose(target)))
+        conf = self._configuration(q)
+        limits = self.limits + [self.pink.limits.VelocityLimit(self.model)]
+        conf.integrate_inplace(self.pink.solve_ik(conf, [task], dt, solver=QP_SOLVER, limits=limits), dt)
+        return IKOutcome(q=self.q_map.gather(np.array(conf.q)), library_success=True, iterations=1,
+                         settings_used=f"one solve_ik, dt {dt:g} s, FrameTask(position_cost {POSITION_COST:g}, "
+                                       f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.5), "
+                                       f"VelocityLimit (URDF), solver {QP_SOLVER}")
+

@@ -55,6 +55,7 @@ class PlacoAdapter(Adapter):
     library = "placo"
     capabilities = Capabilities(batched=False, mass=True, ik_joint_limits=True)
     ik_methods = ("kinematics_solver",)
+    step_methods = ("kinematics_solver",)
 
     @classmethod
     def unavailable_reason(cls) -> str:
@@ -144,3 +145,31 @@ class PlacoAdapter(Adapter):
                 f"{tolerance_text(settings)}, "
                 f"max_iter {settings.max_iter}, time limit {settings.time_limit:g} s, "
                 f"{task_text}, joint limits on, velocity limits off (PlaCo defaults), floating base masked"))
+
+    def ik_step(self, target, frame: str, q, dt: float, method: str = "kinematics_solver",
+                orientation: bool = True) -> IKOutcome:
+        """One solve(True) with solver.dt = dt and enable_velocity_limits(True) (the URDF's velocity
+        limits), joint limits on: PlaCo's control loop. Its own solver per frame (velocity limits on)."""
+        check_method(self, method)
+        self._check_frame(frame)
+        key = ("step", frame, orientation)
+        if key not in self._solvers:
+            solver = self.placo.KinematicsSolver(self.robot)
+            solver.mask_fbase(True)
+            solver.enable_velocity_limits(True)
+            task = solver.add_frame_task(frame, np.eye(4)) if orientation else solver.add_position_task(frame, np.zeros(3))
+            task.configure(frame, "soft", *((1.0, 1.0) if orientation else (1.0,)))
+            self._solvers[key] = (solver, task)
+        solver, task = self._solvers[key]
+        solver.dt = dt
+        if orientation:
+            task.T_world_frame = as_pose(target)
+        else:
+            task.target_world = as_pose(target)[:3, 3]
+        self._set(q)
+        solver.solve(True)
+        self.robot.update_kinematics()
+        return IKOutcome(q=self._joints(), library_success=True, iterations=1,
+                         settings_used=f"one solve(True), dt {dt:g} s, soft {'frame' if orientation else 'position'} "
+                                       "task, joint limits on, velocity limits on (URDF), floating base masked")
+

@@ -62,6 +62,7 @@ class ReferenceAdapter(Adapter):
     library = "humanoid-leg-kinematics-bench"
     capabilities = Capabilities(batched=False, mass=True, ik_joint_limits=False)
     ik_methods = ITERATIVE_METHODS + ("analytic",)
+    step_methods = ("lm", "dls")
 
     def __init__(self, spec):
         super().__init__(spec)
@@ -129,3 +130,20 @@ class ReferenceAdapter(Adapter):
                 "no time limit (reference loop)") if settings.orientation else (
                 f"position only: tol {tol:g} on |Δp|, max_iter {settings.max_iter}, no time limit (reference loop)")
         return result, used
+
+    def ik_step(self, target, frame: str, q, dt: float, method: str, orientation: bool = True) -> IKOutcome:
+        """One step of the lecture's loop (solve_ik with max_iter 1): Δq of lm_step or dls_step; no
+        velocity limit and no dt (the lecture's step is a displacement)."""
+        from reference_impl import solve_ik
+
+        if method not in self.step_methods:
+            raise NotSupported(f"{self.name}: one-step method {method!r} not offered; use one of {self.step_methods}")
+        self._check_frame(frame)
+        q = as_configuration(q, len(self.joint_names))
+        result = solve_ik(self.robot, frame, as_pose(target), method=method, q0=dict(zip(self.joint_names, q)),
+                          max_iter=1, tol=np.finfo(float).tiny, orientation=orientation)
+        return IKOutcome(q=full_configuration(result.q, q, self.joint_names), library_success=True,
+                         iterations=int(result.iterations), message=result.message,
+                         settings_used=f"one {method} step of the lecture's loop, default weights, no velocity "
+                                       f"limit, dt unused{'' if orientation else ', position only'}")
+
