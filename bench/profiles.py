@@ -35,6 +35,16 @@ class Profile:
     fast_peer_targets: int  # fast_targets: targets the slow peers' IK solves one by one
     fast_compile_times: bool  # fast_targets: measure numba's compile times in a fresh process
     ik_runs_file: str = "ik_runs.csv"
+    # tracking (bench/steps/tracking): IK in the control loop
+    tracking_rate_hz: float = 1000.0  # control rate; the tick budget is 1 / rate
+    tracking_seconds: float = 1.0  # length of foot_lift, squat and out_of_reach
+    tracking_walk_steps: int = 2  # single supports of the walk
+    tracking_turning_steps: int = 0  # of which the last ones turn
+    tracking_modes: tuple[str, ...] = ("converge", "step", "closed_form")
+    tracking_tolerance_profiles: tuple[str, ...] = ("default",)  # converge's stopping tolerances
+    tracking_time_limit: float = 0.02  # s per converge solve (one leg, one tick)
+    tracking_all_methods: bool = False  # every IK method of each library (else its first, the reference's three)
+    tracking_runs_file: str = "tracking_runs.csv"
 
     def ik_sizes(self) -> dict[str, int]:
         """Targets per IK workload: reachable, near_singular (each of its families), unreachable."""

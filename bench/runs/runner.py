@@ -28,6 +28,7 @@ STEPS = (
     Step("ik", "bench.steps.ik:run_step", "IK protocol over the workloads (ik_runs.csv, ik_summary.csv)"),
     Step("lecture", "bench.lecture:run_step", "the lecture's experiments and figures"),
     Step("fast_targets", "bench.fast_targets:run_step", "fast-path targets side by side (fast_targets.csv)"),
+    Step("tracking", "bench.steps.tracking:run_step", "IK in the control loop (tracking_runs.csv, tracking_summary.csv)"),
     Step("report", "bench.report:run_step", "REPORT.md and plots from the CSVs"),
 )
 
