@@ -139,12 +139,22 @@ def conformance_measures(folder: Path) -> list[pd.DataFrame]:
     return [_measure(cases, "deviation")]
 
 
+def tracking_measures(folder: Path) -> list[pd.DataFrame]:
+    """The tracking metrics listed in compare_thresholds.toml [tracking_metrics] (p99 latency, p99 errors)."""
+    frame = _long(folder / "tracking_summary.csv")
+    if frame is None:
+        return []
+    return [_measure(frame[frame["metric"] == metric], quantity)
+            for metric, quantity in THRESHOLDS.get("tracking_metrics", {}).items()]
+
+
 def measures(folder: Path) -> pd.DataFrame:
     """Every compared measure of a results folder (CompareError when it has none)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise CompareError(f"{folder}: not a results folder")
-    parts = [*timing_measures(folder), *ik_measures(folder), *conformance_measures(folder)]
+    parts = [*timing_measures(folder), *ik_measures(folder), *conformance_measures(folder),
+             *tracking_measures(folder)]
     if not parts:
         raise CompareError(f"{folder}: holds none of timing.csv, ik_summary.csv, conformance.csv")
     return pd.concat(parts, ignore_index=True)

@@ -4,6 +4,7 @@ A cell is the smallest piece of a step that needs nothing from the others:
 
     ik           robot × library × method × workload × start policy × tolerance profile
     timing       robot × library
+    tracking     robot × library (every method, mode and trajectory of the library)
     conformance  robot × library: the rows of the pairs (library, later library in the run's
                  library order), so the N shards' rows together are every pair exactly once
     lecture, fast_targets   the whole step is one cell
@@ -29,7 +30,7 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 FLAG = "--shard"
-SPLIT_STEPS = ("conformance", "timing", "ik")  # split their cells themselves (ctx.shard)
+SPLIT_STEPS = ("conformance", "timing", "ik", "tracking")  # split their cells themselves (ctx.shard)
 EVERY_SHARD_STEPS = ("report",)  # each shard reports its own folder
 
 _CASE = ("library", "robot", "operation", "method", "setting", "workload", "start_policy", "metric")
@@ -38,6 +39,10 @@ ROW_KEYS = {
     "ik_summary.csv": _CASE,
     "conformance.csv": ("library_a", "library_b", "robot", "quantity", "statistic"),
     # ik_runs: bench.ik_protocol.GROUP_KEY, one IK group (see ik_runs_key)
+    "tracking_summary.csv": _CASE,
+    # one tick of a track (bench/steps/tracking/tables.py RUN_KEY)
+    "tracking_runs.csv": ("library", "robot", "method", "setting", "trajectory", "tick"),
+    "tracking_runs.csv.gz": ("library", "robot", "method", "setting", "trajectory", "tick"),
 }
 
 

@@ -82,7 +82,7 @@ def squat_heights(spec: RobotSpec) -> dict[str, tuple[float, float]]:
         def solve(dz, q0):
             target[2, 3] = f.nominal_sole[2, 3] - dz
             res = solve_ik(robot, f.foot, target, method="lm", q0=dict(zip(robot.joint_names, q0)),
-                           max_iter=200, tol=1e-10, orientation=f.full_pose)
+                           max_iter=50, tol=1e-10, orientation=f.full_pose)
             return res.success, robot.joint_angles()
 
         knee = spec.knee_joints.get(side)
@@ -92,7 +92,7 @@ def squat_heights(spec: RobotSpec) -> dict[str, tuple[float, float]]:
             out[side] = (c["depth"] * L, max(0.0, 0.97 * f.length - depth_now))
             continue
         low, high, q = 0.0, f.length, q_nom.copy()
-        for _ in range(30):  # the knee bend shrinks as the sole goes down: bisect on the bend
+        for _ in range(20):  # the knee bend shrinks as the sole goes down: bisect on the bend
             mid = 0.5 * (low + high)
             ok, q_mid = solve(mid, q)
             if ok and _knee_bend(robot, knee, straight, q_mid) > margin:
