@@ -1,0 +1,148 @@
+"""The tracking step (bench/steps/tracking): modes, warm starts, errors mid-trajectory, 3-joint legs, tables."""
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.adapters import open_adapter
+from bench.adapters.base import IKOutcome
+from bench.profiles import PROFILES
+from bench.results import SUMMARY_COLUMNS, read_table
+from bench.steps.tracking.loop import run_track
+from bench.steps.tracking.modes import closed_form_solver, converge_solver
+from bench.steps.tracking.run import track_library
+from bench.steps.tracking.tables import RUN_COLUMNS
+from bench.trajectories import Trajectory, build_trajectories, nominal_configuration
+from robots import get_robot_spec
+
+# a tiny profile: 200 Hz, 30 ms trajectories, the walk of one single support
+TINY = dataclasses.replace(PROFILES["smoke"], tracking_rate_hz=200.0, tracking_seconds=0.03, tracking_walk_steps=1,
+                           tracking_modes=("converge",))
+
+
+@pytest.fixture(scope="module")
+def op3():
+    return get_robot_spec("op3")
+
+
+def _metric(rows, **keys):
+    frame = pd.DataFrame(rows)
+    for column, value in keys.items():
+        frame = frame[frame[column] == value]
+    return frame
+
+
+def test_closed_form_tracks_the_foot_lift_to_1e_9(op3):
+    adapter, why = open_adapter("reference", op3)
+    profile = dataclasses.replace(TINY, tracking_modes=("closed_form",))
+    lift = build_trajectories(op3, 1000.0, 0.1, 1, names=("foot_lift",))
+    frames, rows = track_library(adapter, op3, lift, profile)
+    ticks = frames[0]
+    assert len(ticks) == len(lift[0]) and (ticks["status"] == "ok").all()
+    assert ticks["position_error_m"].max() < 1e-9 and ticks["rotation_error_rad"].max() < 1e-9
+    assert ticks["branch_jump"].sum() == 0 and ticks["joint_step_rad"].max() < 0.01  # one continuous branch
+
+
+@pytest.mark.parametrize("library", ["reference", "pinocchio", "pink"])
+def test_warm_start_takes_fewer_iterations_than_a_cold_start(op3, library):
+    """A two-tick track from the middle of the walk: tick 0 starts cold (the nominal posture),
+    tick 1 from tick 0's answer; the library's own iteration count must drop."""
+    from bench.ik_protocol import TOLERANCE_PROFILES
+
+    adapter, why = open_adapter(library, op3)
+    if adapter is None:
+        pytest.skip(why)
+    walk = build_trajectories(op3, 1000.0, 1.0, 3, names=("walk",))[0]
+    k = int(0.6 * len(walk))
+    two = Trajectory("walk", 1000.0, walk.t[k:k + 2], {s: v[k:k + 2] for s, v in walk.targets.items()})
+    method = "lm" if library == "reference" else adapter.ik_methods[0]
+    solve = converge_solver(adapter, op3, method, TOLERANCE_PROFILES["default"], 100, 1.0)
+    track = run_track(solve, op3, adapter.joint_names, two, nominal_configuration(op3))
+    assert not track.error
+    assert track.iterations[0] > 0 and track.iterations[1] < track.iterations[0]
+
+
+class Thrower:
+    """A fake library: answers with the start, then raises at its fifth IK call."""
+
+    name, library = "thrower", "thrower-library"
+    ik_methods, step_methods = ("oracle",), ()
+    version = "not installed"
+
+    def __init__(self, spec):
+        self.spec, self.calls = spec, 0
+        self.joint_names = list(nominal_configuration.__globals__["reference_robot"](spec).joint_names)
+
+    def ik(self, target, frame, q0, settings, method):
+        self.calls += 1
+        if self.calls == 5:
+            raise RuntimeError("solver exploded")
+        return IKOutcome(q=np.array(q0, dtype=float), library_success=True, iterations=1, settings_used="fake")
+
+
+@pytest.mark.end_to_end
+def test_a_library_that_throws_mid_trajectory_gives_error_rows_and_the_run_goes_on(tmp_path, monkeypatch, op3):
+    import bench.adapters as adapters
+    from bench.runs.context import RunContext
+    from bench.steps.tracking import run_step
+
+    monkeypatch.setitem(adapters.ADAPTERS, "thrower", Thrower)
+    monkeypatch.setattr(Thrower, "unavailable_reason", classmethod(lambda cls: ""), raising=False)
+    profile = dataclasses.replace(TINY, tracking_modes=("converge", "step", "closed_form"))
+    ctx = RunContext(out=tmp_path, profile=profile, robots=("op3",), libraries=("thrower", "reference"), seed=1,
+                     progress_stream=open(tmp_path / "progress.txt", "w"))
+    runs_path, summary_path = run_step(ctx)
+    runs = read_table(runs_path)
+    summary = read_table(summary_path)
+    thrown = runs[runs["library"] == "thrower"]
+    first = thrown[thrown["trajectory"] == "foot_lift"]
+    assert list(first["tick"]) == [0, 1, 2]  # two ticks of two legs, the third tick raised
+    assert first["status"].iloc[-1].startswith("error at tick 2: RuntimeError: solver exploded")
+    errors = summary[(summary["library"] == "thrower") & (summary["workload"] == "foot_lift")
+                     & (summary["metric"] == "latency_p99")]
+    assert errors["status"].iloc[0].startswith("error at tick 2") and errors["value"].isna().all()
+    assert set(thrown["trajectory"]) == {"foot_lift", "squat", "walk", "out_of_reach"}  # it went on
+    step = summary[(summary["library"] == "thrower") & (summary["setting"] == "step")]
+    assert step["status"].iloc[0] == "not supported: no one-step API"
+    ok = summary[(summary["library"] == "reference") & (summary["status"] == "ok")]
+    assert set(ok["setting"]) == {"converge/default", "step", "closed_form"}  # the next library ran
+    assert set(ok["method"]) == {"newton", "lm", "dls", "analytic"}
+
+
+def test_a_three_joint_leg_gets_position_only_tracking(tmp_path):
+    from urdf_builder import THREE, biped, write
+
+    from robots import resolve_robot
+
+    spec = resolve_robot(write(tmp_path, "pointfoot", biped(THREE)))
+    adapter, why = open_adapter("reference", spec)
+    lift = build_trajectories(spec, 200.0, 0.03, 1, names=("foot_lift", "squat"))
+    frames, rows = track_library(adapter, spec, lift, TINY)
+    ticks = pd.concat(frames)
+    assert ticks["rotation_error_rad"].isna().all()  # no orientation task, none judged
+    assert ticks["position_error_m"].max() < 1e-5 and (ticks["lost"] == 0).all()
+    rotation = _metric(rows, metric="rotation_error_max")
+    assert rotation["status"].str.startswith("not applicable: position-only").all()
+
+
+def test_table_columns_and_metrics(op3):
+    adapter, _ = open_adapter("reference", op3)
+    trajectories = build_trajectories(op3, 200.0, 0.2, 1, names=("out_of_reach",))
+    frames, rows = track_library(adapter, op3, trajectories, dataclasses.replace(TINY, tracking_modes=("closed_form",)))
+    assert tuple(frames[0].columns) == RUN_COLUMNS
+    from bench.results import summary_frame
+
+    summary = summary_frame(rows)
+    assert tuple(summary.columns) == SUMMARY_COLUMNS
+    metrics = set(summary["metric"])
+    for metric in ("latency_median", "latency_p99", "latency_max", "over_budget_rate", "position_error_p99",
+                   "rotation_error_max", "lost_ticks", "recovery_ticks", "joint_speed_over_limit_max",
+                   "joint_limit_violation_ticks", "branch_jumps"):
+        assert metric in metrics
+    assert (summary["operation"] == "tracking").all() and (summary["start_policy"] == "previous_tick").all()
+    blip = frames[0]["blip"].astype(bool)
+    assert blip.any() and (frames[0].loc[blip, "position_error_m"] > 1e-3).all()  # the target is out of reach
+    assert (frames[0].loc[blip, "lost"] == 0).all()  # out-of-reach ticks are not counted lost
