@@ -11,6 +11,7 @@ from bench.adapters import open_adapter
 from bench.adapters.base import IKOutcome
 from bench.profiles import PROFILES
 from bench.results import SUMMARY_COLUMNS, read_table
+from bench.robot_models import reference_robot
 from bench.steps.tracking.loop import run_track
 from bench.steps.tracking.modes import closed_form_solver, converge_solver
 from bench.steps.tracking.run import track_library
@@ -74,7 +75,7 @@ class Thrower:
 
     def __init__(self, spec):
         self.spec, self.calls = spec, 0
-        self.joint_names = list(nominal_configuration.__globals__["reference_robot"](spec).joint_names)
+        self.joint_names = list(reference_robot(spec).joint_names)
 
     def ik(self, target, frame, q0, settings, method):
         self.calls += 1
