@@ -25,15 +25,25 @@ def setting_label(mode: str, profile: str = "") -> str:
     return f"{mode}/{profile}" if mode == "converge" else mode
 
 
+def default_method(adapter, methods: tuple[str, ...]) -> str:
+    """The adapter's default IK method: the default of its ik(method=...) when it is one of
+    methods, else the first of methods."""
+    import inspect
+
+    default = inspect.signature(adapter.ik).parameters.get("method")
+    default = getattr(default, "default", None)
+    return default if default in methods else methods[0]
+
+
 def converge_methods(adapter, all_methods: bool) -> tuple[str, ...]:
     """Iterative IK methods run in converge (the closed form has its own mode): every one, or the
-    library's first (its default); the reference always runs the lecture's three."""
+    library's default (default_method); the reference always runs the lecture's three."""
     methods = tuple(m for m in adapter.ik_methods if m != "analytic")
-    if all_methods:
+    if all_methods or not methods:
         return methods
     if adapter.name == "reference":
         return tuple(m for m in REFERENCE_METHODS["converge"] if m in methods)
-    return methods[:1]
+    return (default_method(adapter, methods),)
 
 
 def step_methods(adapter) -> tuple[str, ...]:
