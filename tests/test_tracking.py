@@ -147,3 +147,34 @@ def test_table_columns_and_metrics(op3):
     blip = frames[0]["blip"].astype(bool)
     assert blip.any() and (frames[0].loc[blip, "position_error_m"] > 1e-3).all()  # the target is out of reach
     assert (frames[0].loc[blip, "lost"] == 0).all()  # out-of-reach ticks are not counted lost
+
+
+def test_compare_flags_p99_latency_and_error_regressions(tmp_path, op3):
+    from bench.compare import compare
+    from bench.results import summary_frame, write_summary
+
+    adapter, _ = open_adapter("reference", op3)
+    lift = build_trajectories(op3, 200.0, 0.05, 1, names=("foot_lift",))
+    _, rows = track_library(adapter, op3, lift, dataclasses.replace(TINY, tracking_modes=("closed_form",)))
+    old = summary_frame(rows)
+    new = old.copy()
+    new.loc[new["metric"] == "latency_p99", "value"] *= 3.0
+    new.loc[new["metric"] == "position_error_p99", "value"] = 1e-3  # far above the closed form's floor
+    for folder, frame in (("old", old), ("new", new)):
+        (tmp_path / folder).mkdir()
+        write_summary(frame, tmp_path / folder / "tracking_summary.csv", {})
+    table = compare(tmp_path / "old", tmp_path / "new").set_index("metric")
+    assert table.loc["latency_p99", "verdict"] == "slower"
+    assert table.loc["position_error_p99", "verdict"] == "less accurate"
+    assert table.loc["rotation_error_p99", "verdict"] == "unchanged"
+
+
+def test_tracking_cells_are_robot_by_library_under_shards():
+    from bench.shard import ROW_KEYS, Shard
+
+    libraries = ("reference", "pinocchio", "pink", "mink", "placo")
+    shares = [Shard(k, 2).libraries("op3", libraries) for k in (1, 2)]
+    assert sorted(shares[0] + shares[1]) == sorted(libraries) and not set(shares[0]) & set(shares[1])
+    assert all(Shard(k, 2).runs_step("tracking") for k in (1, 2))
+    assert ROW_KEYS["tracking_runs.csv"] == ("library", "robot", "method", "setting", "trajectory", "tick")
+    assert "tracking_summary.csv" in ROW_KEYS
