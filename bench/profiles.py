@@ -43,6 +43,7 @@ class Profile:
     tracking_modes: tuple[str, ...] = ("converge", "step", "closed_form")
     tracking_tolerance_profiles: tuple[str, ...] = ("default",)  # converge's stopping tolerances
     tracking_time_limit: float = 0.02  # s per converge solve (one leg, one tick)
+    tracking_track_budget_s: float = 2.0  # summed latency after which a track stops (and says so)
     tracking_all_methods: bool = False  # every IK method of each library (else its first, the reference's three)
     tracking_runs_file: str = "tracking_runs.csv"
 

@@ -118,7 +118,7 @@ def test_a_three_joint_leg_gets_position_only_tracking(tmp_path):
 
     from robots import resolve_robot
 
-    spec = resolve_robot(write(tmp_path, "pointfoot", biped(THREE)))
+    spec = resolve_robot(write(tmp_path, "tracking_pointfoot_b", biped(THREE)))
     adapter, why = open_adapter("reference", spec)
     lift = build_trajectories(spec, 200.0, 0.03, 1, names=("foot_lift", "squat"))
     frames, rows = track_library(adapter, spec, lift, TINY)
@@ -178,3 +178,13 @@ def test_tracking_cells_are_robot_by_library_under_shards():
     assert all(Shard(k, 2).runs_step("tracking") for k in (1, 2))
     assert ROW_KEYS["tracking_runs.csv"] == ("library", "robot", "method", "setting", "trajectory", "tick")
     assert "tracking_summary.csv" in ROW_KEYS
+
+
+def test_a_track_over_its_budget_stops_and_says_so(op3):
+    adapter, _ = open_adapter("reference", op3)
+    lift = build_trajectories(op3, 200.0, 0.05, 1, names=("foot_lift",))
+    frames, rows = track_library(adapter, op3, lift, dataclasses.replace(
+        TINY, tracking_modes=("closed_form",), tracking_track_budget_s=1e-12))
+    assert len(frames[0]) == 1
+    ticks = _metric(rows, metric="n_ticks")
+    assert ticks["value"].iloc[0] == 1 and ticks["note"].iloc[0].startswith(f"stopped after 1 of {len(lift[0])} ticks")

@@ -128,7 +128,7 @@ def test_a_robot_nobody_named_gets_every_trajectory(tmp_path):
 
     from robots import resolve_robot
 
-    spec = resolve_robot(write(tmp_path, "pointfoot", biped(THREE)))
+    spec = resolve_robot(write(tmp_path, "tracking_pointfoot_a", biped(THREE)))
     trajectories = build_trajectories(spec, 200.0, 0.5, walk_steps=2)
     assert [t.name for t in trajectories] == ["foot_lift", "squat", "walk", "out_of_reach"]
     for t in trajectories:

@@ -33,6 +33,7 @@ class ReferenceBatchedAdapter(ReferenceAdapter):
     name = "reference_batched"
     capabilities = Capabilities(batched=True, mass=False, ik_joint_limits=False)
     ik_methods = ("analytic",)
+    step_methods = ()  # its only IK is the closed form: no one-step iterative IK
 
     @property
     def ik_batch_methods(self) -> tuple[str, ...]:

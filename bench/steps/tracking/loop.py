@@ -7,7 +7,8 @@ solve(side, target, q) -> IKOutcome is the mode (modes.py). Warm starts are hand
 to every library: tick k starts from tick k − 1's answer (the nominal posture at tick 0), the
 previous finite answer when a library returned NaN. Latency is the wall time of both legs' calls
 through the public API (perf_counter), on one thread. A library that raises ends its trajectory
-there: the tick carries the error and the step goes on with the next one.
+there: the tick carries the error and the step goes on with the next one. A track whose summed
+latency passes budget_s (the profile's tracking_track_budget_s) stops there and says so (stopped).
 """
 from __future__ import annotations
 
@@ -27,6 +28,7 @@ class Track:
     ticks_run: int          # ticks with an answer
     error: str = ""         # "error at tick k: <type>: <message>", or ""
     settings_used: str = ""
+    stopped: str = ""       # "stopped after k of T ticks: ..." when the track ran out of budget
 
 
 def leg_columns(spec, joint_names) -> dict[str, np.ndarray]:
@@ -35,7 +37,7 @@ def leg_columns(spec, joint_names) -> dict[str, np.ndarray]:
     return {side: np.array([index[j] for j in spec.leg_joints[side]], dtype=int) for side in SIDES}
 
 
-def run_track(solve, spec, joint_names, trajectory, start: np.ndarray) -> Track:
+def run_track(solve, spec, joint_names, trajectory, start: np.ndarray, budget_s: float = np.inf) -> Track:
     T, n = len(trajectory), len(joint_names)
     Q = np.full((T, n), np.nan)
     latency, iterations = np.full(T, np.nan), np.full(T, np.nan)
@@ -60,4 +62,7 @@ def run_track(solve, spec, joint_names, trajectory, start: np.ndarray) -> Track:
         Q[k], iterations[k] = q_next, steps
         if np.all(np.isfinite(q_next)):
             q = q_next
+        if k + 1 < T and np.nansum(latency) > budget_s:
+            return Track(Q, latency, iterations, k + 1, "", settings_used,
+                         f"stopped after {k + 1} of {T} ticks: summed latency over the track budget {budget_s:g} s")
     return Track(Q, latency, iterations, T, "", settings_used)

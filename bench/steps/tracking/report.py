@@ -161,7 +161,12 @@ def report_section(out_dir, robots) -> str:
         for _, row in missing.drop_duplicates(["library", "method", "setting", "status"]).iterrows():
             where = " ".join(x for x in (row["library"], row["method"], row["setting"]) if x)
             lines.append(f"- {where}: {row['status']}")
-        lines += [""] if len(missing) else []
+        stopped = summary[(summary["robot"] == robot) & (summary["metric"] == "n_ticks")
+                          & summary["note"].fillna("").str.startswith("stopped")]
+        for _, row in stopped.iterrows():
+            lines.append(f"- {row['library']} {row['method']} {row['setting']} {row['workload']}: "
+                         f"{row['note'].split(';')[0]}")
+        lines += [""] if len(missing) or len(stopped) else []
         if runs is not None:
             lines += _figures(runs, robot, out_dir)
     return "\n".join(lines)

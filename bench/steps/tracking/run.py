@@ -80,15 +80,16 @@ def track_library(adapter, spec, trajectories, profile, progress=None):
         for trajectory in trajectories:
             keys = {"library": adapter.name, "library_version": adapter.version, "robot": spec.name,
                     "method": method, "mode": mode, "setting": setting, "trajectory": trajectory.name}
-            track = run_track(solve, spec, joint_names, trajectory, start)
+            track = run_track(solve, spec, joint_names, trajectory, start, profile.tracking_track_budget_s)
             m = tick_measures(spec, robot, joint_names, trajectory, track.Q, start, dt, lower, upper, vmax)
             ran = np.arange(len(trajectory)) < track.ticks_run
             frames.append(run_rows(keys, trajectory, track, m))
             metrics = summary_metrics(track.latency, track.iterations, m, ran, trajectory.blip, dt)
-            rows += summary_rows(keys, metrics, track.error, track.settings_used, position_only)
+            note = "; ".join(x for x in (track.stopped, track.settings_used) if x)
+            rows += summary_rows(keys, metrics, track.error, note, position_only)
             if progress:
                 progress(f"{adapter.name} {method} {setting} {trajectory.name}"
-                         + (f": {track.error}" if track.error else ""))
+                         + "".join(f": {x}" for x in (track.error, track.stopped) if x))
     return frames, rows
 
 
@@ -130,6 +131,7 @@ def run_step(ctx) -> list[Path]:
         "walk_steps": profile.tracking_walk_steps, "turning_steps": profile.tracking_turning_steps,
         "modes": list(profile.tracking_modes), "tolerance_profiles": list(profile.tracking_tolerance_profiles),
         "time_limit_s": profile.tracking_time_limit, "max_iter": MAX_ITER,
+        "track_budget_s": profile.tracking_track_budget_s,
         "all_methods": profile.tracking_all_methods, "thresholds": THRESHOLDS})
     runs_path, summary_path = ctx.out / profile.tracking_runs_file, ctx.out / "tracking_summary.csv"
     write_table(runs, runs_path, meta, RUNS_FLOAT_FORMAT)
