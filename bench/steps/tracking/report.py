@@ -41,8 +41,12 @@ def _read(out_dir: Path, names) -> pd.DataFrame | None:
 
 
 def tracking_table(summary: pd.DataFrame, robot: str) -> pd.DataFrame:
-    """One row per library/method/mode of robot: the COLUMNS (NaN where no value), as numbers."""
-    part = summary[(summary["robot"] == robot) & (summary["status"] == "ok")]
+    """One row per library/method/mode of robot: the COLUMNS (NaN where no value, inf for ticks to
+    recover when it never recovered), as numbers."""
+    part = summary[(summary["robot"] == robot) & (summary["workload"] != "")].copy()
+    never = (part["metric"] == "recovery_ticks") & part["status"].str.startswith("not recovered")
+    part.loc[never, ["value", "status"]] = [np.inf, "ok"]
+    part = part[part["status"] == "ok"]
     rows = []
     for keys, group in part.groupby(GROUP, sort=False):
         row = dict(zip(GROUP, keys))
@@ -65,7 +69,7 @@ def markdown_table(table: pd.DataFrame) -> list[str]:
         cells = [row["library"], row["method"], row["setting"]]
         for heading, _, _, _, fmt, _ in COLUMNS:
             value = row[heading]
-            text = "–" if not np.isfinite(value) else fmt.format(value)
+            text = "never" if value == np.inf else "–" if not np.isfinite(value) else fmt.format(value)
             cells.append(f"**{text}**" if np.isfinite(value) and value == best[heading] else text)
         lines.append("| " + " | ".join(cells) + " |")
     return lines
