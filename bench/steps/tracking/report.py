@@ -157,7 +157,7 @@ def report_section(out_dir, robots) -> str:
             lines += markdown_table(table) + [""]
         held = holds_the_tick(summary, robot)
         tick_ms, error_mm = THRESHOLDS["report_tick_s"] * 1e3, THRESHOLDS["report_error_m"] * 1e3
-        lines += [(f"On {robot}, {', '.join(held)} hold a {tick_ms:g} ms tick (p99 latency) with sub-{error_mm:g} mm "
+        lines += [(f"On {robot}, {', '.join(held)} {'holds' if len(held) == 1 else 'hold'} a {tick_ms:g} ms tick (p99 latency) with sub-{error_mm:g} mm "
                    "p99 error on every trajectory but the out-of-reach one." if held else
                    f"On {robot}, no library holds a {tick_ms:g} ms tick (p99 latency) with sub-{error_mm:g} mm p99 "
                    "error on every trajectory but the out-of-reach one."), ""]
