@@ -86,7 +86,7 @@ def track_library(adapter, spec, trajectories, profile, progress=None):
             frames.append(run_rows(keys, trajectory, track, m))
             metrics = summary_metrics(track.latency, track.iterations, m, ran, trajectory.blip, dt)
             note = "; ".join(x for x in (track.stopped, track.settings_used) if x)
-            rows += summary_rows(keys, metrics, track.error, note, position_only)
+            rows += summary_rows(keys, metrics, track.error, note, position_only, bool(track.stopped))
             if progress:
                 progress(f"{adapter.name} {method} {setting} {trajectory.name}"
                          + "".join(f": {x}" for x in (track.error, track.stopped) if x))

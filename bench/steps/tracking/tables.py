@@ -38,14 +38,15 @@ def run_rows(keys: dict, trajectory, track, measures) -> pd.DataFrame:
     return frame[list(RUN_COLUMNS)]
 
 
-def summary_rows(keys: dict, metrics, error: str, settings_used: str, position_only: bool) -> list[dict]:
+def summary_rows(keys: dict, metrics, error: str, settings_used: str, position_only: bool,
+                 stopped: bool = False) -> list[dict]:
     """Long-schema rows of one track; a value that cannot exist gets a status saying why."""
     from ...results import summary_row
 
     rows = []
     for metric, value, unit in metrics:
         if metric == "n_ticks" or not error:
-            status = "ok" if np.isfinite(value) else _why_none(metric, position_only)
+            status = "ok" if np.isfinite(value) else _why_none(metric, position_only, stopped)
         else:
             status = error
         rows.append(summary_row(library=keys["library"], library_version=keys["library_version"],
@@ -65,9 +66,10 @@ def status_row(library: str, version: str, robot: str, status: str, method: str 
                        value=np.nan, unit="count", status=status)
 
 
-def _why_none(metric: str, position_only: bool) -> str:
+def _why_none(metric: str, position_only: bool, stopped: bool = False) -> str:
     if metric in ROTATION_METRICS and position_only:
         return "not applicable: position-only targets (legs of fewer than 6 joints)"
     if metric == "recovery_ticks":
-        return "not recovered within the trajectory"
+        return ("not measured: the track stopped (its budget) before it recovered" if stopped
+                else "not recovered within the trajectory")
     return "no value: no finite answer"
