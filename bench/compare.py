@@ -160,7 +160,7 @@ def conformance_measures(folder: Path) -> list[pd.DataFrame]:
 
 def tracking_measures(folder: Path) -> list[pd.DataFrame]:
     """The tracking metrics listed in compare_thresholds.toml [tracking_metrics] (p99 latency, p99 errors)."""
-    frame = _long(folder / "tracking_summary.csv")
+    frame = _long(folder, "tracking_summary.csv")
     if frame is None:
         return []
     return [_measure(frame[frame["metric"] == metric], quantity)

@@ -139,7 +139,7 @@ TABLE_LIST = (
     _long("scaling.csv", "time per configuration against the joints moved (setting = joints)", "report"),
     _long("fast_targets.csv", "one fast-path target's measure (metric <target>:<measure>)", "fast_targets"),
     Table("tracking_runs.csv", "one control tick of a tracked trajectory", "tracking", float_format=PER_SOLVE_FLOATS,
-          gzip=True, owner="bench.steps.tracking"),
+          gzip=True, owner="bench.steps.tracking.tables"),
     _long("tracking_summary.csv", "one tracking case (library, method, mode, trajectory) and metric", "tracking"),
     Table("wholebody_runs.csv", "one whole-body IK solve", "wholebody", float_format=PER_SOLVE_FLOATS,
           owner="bench.steps.wholebody.measure"),
