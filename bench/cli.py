@@ -28,6 +28,44 @@ from .runs.runner import STEPS, run_steps
 # -- command line ------------------------------------------------------------------------
 
 
+def _non_negative_int(text: str) -> int:
+    """argparse type: a whole number ≥ 0 (argparse names the flag in its error, exit 2)."""
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 0, got {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a whole number ≥ 0, got {value}")
+    return value
+
+
+def _positive_int(text: str) -> int:
+    value = _non_negative_int(text)
+    if value == 0:
+        raise argparse.ArgumentTypeError("expected a whole number ≥ 1, got 0")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}") from None
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text}")
+    return value
+
+
+def _shard_arg(text: str):
+    """argparse type of --shard: "K/N" → bench.shard.Shard (1 ≤ K ≤ N)."""
+    from .shard import parse_shard
+
+    try:
+        return parse_shard(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc).removeprefix("--shard ")) from None
+
+
 def _listing() -> str:
     """Robots, libraries, steps and profiles, as `list` and --help show them."""
     from robots import default_robots, example_robot_data_names, robot_names
@@ -63,10 +101,10 @@ def _parser() -> argparse.ArgumentParser:
                         help="fast_targets: links whose batched FK is judged with the soles' (each robot: those it has)")
     common.add_argument("--library", "--libraries", dest="libraries", action="extend", nargs="+", metavar="LIB",
                         help="adapter names (default: all; unavailable ones give 'not installed'/'no GPU' rows)")
-    common.add_argument("--seed", type=int, default=DEFAULT_SEED, help=f"workload seed (default {DEFAULT_SEED})")
+    common.add_argument("--seed", type=_non_negative_int, default=DEFAULT_SEED, help=f"workload seed (default {DEFAULT_SEED})")
     common.add_argument("--resume", action="store_true",
                         help="ik: reuse the finished groups of an interrupted run in the same --out")
-    common.add_argument("--shard", metavar="K/N", help="run shard K of N of the run's cells (merge the N "
+    common.add_argument("--shard", type=_shard_arg, metavar="K/N", help="run shard K of N of the run's cells (merge the N "
                         "folders with `merge`; bench/shard.py)")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="the robots, libraries, steps and profiles the suite knows")
@@ -84,7 +122,7 @@ def _add_compare_merge(sub) -> None:
     compare.add_argument("folders", nargs="*", type=Path, metavar="[OLD] NEW",
                          help="NEW alone: compared with the committed results; none: ./results with them")
     compare.add_argument("--rev", default="HEAD", help="git revision whose results/ is OLD when OLD is not given")
-    compare.add_argument("--factor", type=float, default=DEFAULT_FACTOR,
+    compare.add_argument("--factor", type=_positive_float, default=DEFAULT_FACTOR,
                          help=f"a time or deviation changes beyond this ratio (default {DEFAULT_FACTOR})")
     compare.add_argument("--out", type=Path, help="where compare.md/.csv go (default: NEW/compare)")
     compare.add_argument("--fail-on-regression", action="store_true",
@@ -144,13 +182,8 @@ def _frames(frames, robots) -> tuple[str, ...]:
 
 def _context(args) -> RunContext:
     from .adapters import ADAPTERS
-    from .shard import parse_shard
 
-    try:
-        shard = parse_shard(args.shard)
-    except ValueError as exc:
-        raise UsageError(str(exc)) from None
-
+    shard = args.shard  # parsed and checked by argparse (_shard_arg)
     unknown = sorted(set(args.libraries or ()) - set(ADAPTERS))
     if unknown:
         raise UsageError(f"unknown librar{'y' if len(unknown) == 1 else 'ies'} {', '.join(unknown)}; "
@@ -167,7 +200,10 @@ def _context(args) -> RunContext:
 
 
 def main(argv=None) -> int:
-    args = _parser().parse_args(argv)
+    try:
+        args = _parser().parse_args(argv)
+    except SystemExit as exc:  # argparse: a bad flag or value (exit 2, the flag named), or --help (0)
+        return exc.code if isinstance(exc.code, int) else 2
     if args.command == "list":
         print(_listing())
         return 0

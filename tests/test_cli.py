@@ -39,6 +39,10 @@ def test_list_and_help_name_robots_libraries_steps_profiles():
     (["run", "--out", "/dev/null/x"], "--out /dev/null/x: cannot create the results folder"),
     (["run", "--robot", "no_such_file.urdf"], "robot file 'no_such_file.urdf' does not exist"),
     (["run", "--robot", "op3", "--feet", "a", "b"], "--base and --feet apply to one robot file"),
+    (["run", "--seed", "-5"], "argument --seed: expected a whole number ≥ 0, got -5"),
+    (["ik", "--seed", "1.5"], "argument --seed: expected a whole number ≥ 0, got '1.5'"),
+    (["run", "--shard", "0/2"], "argument --shard: '0/2': expected 1 ≤ K ≤ N"),
+    (["compare", "--factor", "-1"], "argument --factor: expected a finite number > 0, got -1"),
 ])
 def test_user_errors_are_one_clear_line_and_exit_2(args, message):
     """A misspelled robot or library, a bad folder or a misplaced override: a message, no traceback."""

@@ -48,7 +48,7 @@ def test_parse_shard_rejects_malformed_values(text):
 def test_cli_stops_on_a_malformed_shard(tmp_path, capsys):
     """`python -m bench ik --shard 3/2` stops with exit status 2 before running anything, naming the flag."""
     assert main(["ik", "--shard", "3/2", "--out", str(tmp_path / "out")]) == 2
-    assert "--shard '3/2'" in capsys.readouterr().err
+    assert "argument --shard: '3/2'" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
 
 
