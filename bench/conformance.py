@@ -9,8 +9,8 @@ between frame origins (m); rotation = angle of R_aᵀR_b (rad, never quaternion
 components); jacobian = largest absolute entry of J_a − J_b (6 × n, reference
 joint order); total_mass = |m_a − m_b| (kg); com = distance between centres of
 mass (m). A pair that cannot be compared keeps its rows, with value NaN and the
-reason in `note`: "not supported" (an operation the library lacks), the
-adapter's AdapterUnavailable text (e.g. "not run: no GPU"), or "failed: ...".
+reason in `note`: "not supported" (an operation the library lacks), open_adapter's reason
+(e.g. "not run: no GPU", "cannot load robot: ..."), or "failed: ..." (it raised on Q).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from itertools import combinations
 import numpy as np
 import pandas as pd
 
-from .adapters import Adapter, AdapterUnavailable, NotSupported, make_adapter
+from .adapters import Adapter, NotSupported, open_adapter
 from .adapters._common import as_batch, frame_list, reference_joint_names, rotation_angles
 
 COLUMNS = ["library_a", "library_b", "robot", "quantity", "statistic", "value", "unit", "n_configs",
@@ -51,10 +51,7 @@ def _resolve(spec, adapters) -> list[tuple[str, Adapter | None, str]]:
         if isinstance(entry, Adapter):
             resolved.append((entry.name, entry, ""))
             continue
-        try:
-            resolved.append((entry, make_adapter(entry, spec), ""))
-        except AdapterUnavailable as exc:
-            resolved.append((entry, None, str(exc)))
+        resolved.append((entry, *open_adapter(entry, spec)))  # a library that cannot load it: its reason
     return resolved
 
 

@@ -49,7 +49,8 @@ from reference_impl.rotation import rotation_angle
 
 from robots import get_robot_spec
 
-from .adapters.base import AdapterUnavailable, IKSettings
+from .adapters import open_from
+from .adapters.base import IKSettings
 from .results import STATUS_OK, adapter_library_version, summary_frame, summary_row
 from .workloads import Workload, reference_robot, start_configurations
 
@@ -202,9 +203,9 @@ class SolveWorker:
 class _LibraryRunner:
     """One library: its worker, rebuilt after a hang, and its hang bookkeeping."""
 
-    def __init__(self, name: str, factory: AdapterFactory, settings: IKProtocolSettings):
+    def __init__(self, name: str, factory: AdapterFactory, settings: IKProtocolSettings, adapter=None):
         self.name, self.factory, self.settings = name, factory, settings
-        self.worker = SolveWorker(factory())
+        self.worker = SolveWorker(adapter if adapter is not None else factory())
         self.version = getattr(self.worker.adapter, "version", "")
         self.abandoned: list[threading.Thread] = []
         self.hangs_in_a_row: dict[str, int] = {}
@@ -466,12 +467,9 @@ def _run_group(runner, method, workload, Q0, profile, settings, keys, report) ->
 
 def _open_runner(name, factory, settings, robot_name, status_rows) -> _LibraryRunner | None:
     """A runner for the library, or None after recording why it cannot run."""
-    try:
-        return _LibraryRunner(name, factory, settings)
-    except AdapterUnavailable as exc:
-        reason = str(exc)
-    except Exception as exc:  # noqa: BLE001 - a broken adapter is a row, not a crash
-        reason = f"error: {type(exc).__name__}: {exc}"[:300]
+    adapter, reason = open_from(factory)  # bench.adapters' reasons: "not installed: ...", "cannot load robot: ..."
+    if adapter is not None:
+        return _LibraryRunner(name, factory, settings, adapter)
     status_rows.append(_status_row(name, adapter_library_version(name), robot_name, reason))
     return None
 

@@ -125,7 +125,7 @@ def test_ik_step_end_to_end(tmp_path):
     summary = read_table(written[1])
     validate_summary(summary)
     missing = summary[summary["library"] == "no_such_lib"]
-    assert missing["status"].str.startswith("error: ValueError: unknown adapter").all()
+    assert missing["status"].str.startswith("cannot load robot: ValueError: unknown adapter").all()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["ik_runs.csv", "ik_runs.meta.json", "ik_summary.csv",
                                                           "ik_summary.meta.json"]
     spec = read_metadata(written[0])["robot_specs"]["op3"]

@@ -180,7 +180,7 @@ def test_unavailable_and_ik_less_libraries_are_status_rows(tiny_reachable):
     runs, status = run_ik_protocol("op3", libraries, [tiny_reachable], ("nominal",), FAST, seed=1)
     reasons = {row["library"]: row["status"] for row in status}
     assert reasons["gpu_lib"] == "not run: no GPU"
-    assert reasons["broken"].startswith("error: ValueError: bad URDF")
+    assert reasons["broken"].startswith("cannot load robot: ValueError: bad URDF")
     assert reasons["fake_no_ik"] == "not supported: no IK"
     assert set(runs["library"]) == {"fake"}
     summary = summarize_runs(runs, FAST, status)

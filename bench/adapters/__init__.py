@@ -69,8 +69,14 @@ def open_adapter(name: str, spec, **options) -> tuple[Adapter | None, str]:
     """
     if name not in ADAPTERS:
         make_adapter(name, spec)  # raises the ValueError that names the known adapters
+    return open_from(lambda: make_adapter(name, spec, **options))
+
+
+def open_from(factory) -> tuple[Adapter | None, str]:
+    """(factory(), "") or (None, why not), with open_adapter's reasons: for callers that hold a
+    factory (the IK protocol rebuilds an adapter after a hung call)."""
     try:
-        return make_adapter(name, spec, **options), ""
+        return factory(), ""
     except AdapterUnavailable as exc:
         return None, str(exc)
     except Exception as exc:  # noqa: BLE001 - a library that cannot load this robot is a row, not a crash
@@ -106,5 +112,6 @@ def available_adapters() -> list[str]:
 
 __all__ = [
     "ADAPTERS", "Adapter", "AdapterUnavailable", "Capabilities", "IKOutcome", "IKSettings",
-    "NotSupported", "available_adapters", "known_issues", "make_adapter", "open_adapter", "unavailable_adapters",
+    "NotSupported", "available_adapters", "known_issues", "make_adapter", "open_adapter", "open_from",
+    "unavailable_adapters",
 ]

@@ -8,7 +8,12 @@ Library conventions handled here:
     <collision> are removed first (geometry_free_urdf: MuJoCo would load their
     meshes). MuJoCo refuses a moving body whose inertia is below mjMINVAL (the
     textbook biped's point masses): boundinertia="1e-12" lifts only such
-    inertias; masses, COM and kinematics are untouched.
+    inertias; masses, COM and kinematics are untouched. Where MuJoCo's compile error
+    names its documented fix, the adapter compiles again with it, as MuJoCo users do
+    (COMPILER_FIXES; said in settings_used and `compiler_fixes`): "use 'balanceinertia'
+    to fix" → balanceinertia="true" (inertias only); "mass and inertia of moving bodies
+    must be larger than mjMINVAL" (massless moving links, e.g. Romeo's fingers) →
+    boundmass="1e-12" (kg; a total-mass change below 1e-10 kg).
   * World: MuJoCo's world body is the URDF root's parent. Poses are taken in
     the base link's frame, T = T_base⁻¹ T_body (the root is welded at the
     identity, so this is exact, not a correction).
@@ -46,6 +51,11 @@ from ._common import (JointMap, as_configuration, as_pose, check_method, frame_l
 from .base import Adapter, Capabilities, IKOutcome, IKSettings
 
 COMPILER = {"fusestatic": "false", "discardvisual": "true", "boundinertia": "1e-12"}
+# (text of MuJoCo's compile error, the compiler options its documentation gives for it)
+COMPILER_FIXES = (
+    ("use 'balanceinertia' to fix", {"balanceinertia": "true"}),
+    ("must be larger than mjMINVAL", {"boundmass": "1e-12"}),  # boundinertia is in COMPILER already
+)
 QP_SOLVER = "daqp"
 DT = 1.0
 # method -> solve_ik damping: its default (mink's quickstart), and the labelled second setting of
@@ -55,13 +65,29 @@ DAMPING_LABEL = {"qp_daqp": "default", "qp_daqp_damping1e-3": "second setting, N
 POSITION_COST, ORIENTATION_COST = 1.0, 1.0
 
 
-def mujoco_urdf_text(urdf_text: str) -> str:
-    """URDF text MuJoCo compiles with every link kept as a body (see module docstring)."""
+def mujoco_urdf_text(urdf_text: str, fixes: dict | None = None) -> str:
+    """URDF text MuJoCo compiles with every link kept as a body (see module docstring),
+    with the compiler options `fixes` added."""
     root = ET.fromstring(geometry_free_urdf(urdf_text))
     for old in root.findall("mujoco"):
         root.remove(old)
-    ET.SubElement(ET.SubElement(root, "mujoco"), "compiler", COMPILER)
+    ET.SubElement(ET.SubElement(root, "mujoco"), "compiler", COMPILER | (fixes or {}))
     return ET.tostring(root, encoding="unicode")
+
+
+def compile_model(mujoco, urdf_text: str) -> tuple[object, dict]:
+    """(MjModel, the COMPILER_FIXES options applied): compile, and while MuJoCo's error names a
+    documented fix not applied yet, apply it and compile again. ValueError: MuJoCo's last error."""
+    fixes: dict = {}
+    while True:
+        try:
+            return mujoco.MjModel.from_xml_string(mujoco_urdf_text(urdf_text, fixes)), fixes
+        except ValueError as exc:
+            fix = next((options for text, options in COMPILER_FIXES
+                        if text in str(exc) and not options.items() <= fixes.items()), None)
+            if fix is None:
+                raise
+            fixes = fixes | fix
 
 
 def body_pose(data, body: int) -> np.ndarray:
@@ -90,9 +116,9 @@ class MinkAdapter(Adapter):
         self.joint_names = reference_joint_names(spec)
         self.joint_limits = reference_joint_limits(spec)
         try:
-            self.model = mujoco.MjModel.from_xml_string(mujoco_urdf_text(spec.urdf.read_text()))
+            self.model, self.compiler_fixes = compile_model(mujoco, spec.urdf.read_text())
         except ValueError as exc:
-            raise ValueError(f"mink: MuJoCo cannot compile {spec.urdf}: {exc}") from None
+            raise ValueError(f"mink: MuJoCo cannot compile {spec.urdf}: {' '.join(str(exc).split())}") from None
         self.data = mujoco.MjData(self.model)
         names = [self.model.joint(j).name for j in range(self.model.njnt)]
         self.q_map = JointMap(self.joint_names, {n: int(self.model.jnt_qposadr[j]) for j, n in enumerate(names)},
@@ -167,5 +193,13 @@ class MinkAdapter(Adapter):
                 f"time limit {settings.time_limit:g} s, FrameTask(body, position_cost {POSITION_COST:g}, "
                 f"orientation_cost {orientation_cost:g}), ConfigurationLimit (gain 0.95, default), "
                 f"solver {QP_SOLVER}, dt {DT:g}, damping {DAMPING[method]:g} ({DAMPING_LABEL[method]}), "
-                "no velocity limit, MuJoCo compiler fusestatic=false"
+                f"no velocity limit, MuJoCo compiler {self.compiler_text()}"
             ))
+
+    def compiler_text(self) -> str:
+        """The MuJoCo compiler options of this model, the documented fixes its errors asked for named."""
+        text = "fusestatic=false, boundinertia=1e-12"
+        if self.compiler_fixes:
+            text += " + fixes its compile errors named: " + ", ".join(f"{k}={v}" for k, v in
+                                                                      self.compiler_fixes.items())
+        return text

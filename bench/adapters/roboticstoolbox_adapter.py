@@ -93,6 +93,7 @@ class RoboticsToolboxAdapter(Adapter):
         except urdf_reader.URDFError as exc:  # e.g. a package:// mesh its xacro pass cannot find
             raise ValueError(f"{self.name}: cannot read {path}: {exc}") from None
         self.robot = rtb.Robot(elinks, name=robot_name)
+        _release_at_exit(rtb)
         self._joint_of = {link.jindex: link._joint_name for link in self.robot.links if link.isjoint}
         unknown = sorted(set(self._joint_of.values()) - set(self.joint_names))
         if unknown:
@@ -170,3 +171,28 @@ class RoboticsToolboxAdapter(Adapter):
                 f"slimit {searches}, joint_limits=True, no time limit inside the C++ call"
             ).replace("  ", " "),
         )
+
+
+_RELEASE_REGISTERED = []
+
+
+def _release_at_exit(rtb) -> None:
+    """Release the toolbox's robots before the interpreter exits: BaseRobot's methods get_path,
+    _getlink, _get_limit_links and ets are functools.lru_cache'd on the class, so they keep every
+    Robot (and its nanobind ET objects) alive to the end, and nanobind then prints "leaked
+    instance/function ..." after the suite's last line. Clearing those caches at exit (atexit runs
+    before the modules are torn down) lets the objects go first."""
+    if _RELEASE_REGISTERED:
+        return
+    import atexit
+    import gc
+
+    def release():
+        for cls in type(rtb.Robot).mro(rtb.Robot):
+            for value in vars(cls).values():
+                if callable(getattr(value, "cache_clear", None)):  # a functools.lru_cache
+                    value.cache_clear()
+        gc.collect()
+
+    atexit.register(release)
+    _RELEASE_REGISTERED.append(release)

@@ -181,18 +181,10 @@ def joint_columns(prefix: str = "dq_") -> list[str]:
 
 # -- peers ----------------------------------------------------------------------------
 def open_adapters(names: Sequence[str], robot_name: str) -> list[tuple[str, object | None, str]]:
-    """[(name, adapter or None, "" or why it cannot run)] for each name, never raising."""
-    from ..adapters import AdapterUnavailable, make_adapter
+    """[(name, adapter or None, "" or why it cannot run)] for each name (bench.adapters.open_adapter)."""
+    from ..adapters import open_adapter
 
-    out = []
-    for name in names:
-        try:
-            out.append((name, make_adapter(name, robot_name), ""))
-        except AdapterUnavailable as exc:
-            out.append((name, None, str(exc)))
-        except Exception as exc:  # a library that fails to load is a table cell, not a crash
-            out.append((name, None, f"error: {type(exc).__name__}: {exc}"))
-    return out
+    return [(name, *open_adapter(name, robot_name)) for name in names]
 
 
 def open_ik_adapters(names: Sequence[str], robot_name: str) -> list[tuple[str, object | None, str]]:

@@ -37,14 +37,9 @@ _OUTCOMES: list[dict] = []
 @lru_cache(maxsize=None)
 def _adapter(robot: str, library: str):
     """(adapter, "") or (None, reason); built once per session."""
-    from bench.adapters import AdapterUnavailable, make_adapter
+    from bench.adapters import open_adapter
 
-    try:
-        return make_adapter(library, robot), ""
-    except AdapterUnavailable as exc:
-        return None, str(exc)
-    except Exception as exc:  # noqa: BLE001 - a broken adapter is a row, not a crash
-        return None, f"error: {type(exc).__name__}: {exc}"[:300]
+    return open_adapter(library, robot)
 
 
 def get_adapter(robot: str, library: str):
