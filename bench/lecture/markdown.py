@@ -88,6 +88,23 @@ def jacobian_section(out_dir: Path) -> str:
     return "\n".join(lines)
 
 
+def _targets(jacobian: str) -> str:
+    """"position only" for a 3×n task Jacobian (a leg under 6 joints), else "pose"."""
+    return "position only" if str(jacobian).startswith("3x") else "pose"
+
+
+def _position_only(out_dir: Path) -> list[str]:
+    """A line naming the robots whose legs get position-only targets (lecture_jacobian_speeds' targets)."""
+    speeds = _read(out_dir, "lecture_jacobian_speeds")
+    if speeds is None or "targets" not in speeds.columns:
+        return []
+    robots = [r for r in dict.fromkeys(speeds.loc[speeds["targets"] == "position", "robot"]) if isinstance(r, str)]
+    if not robots:
+        return []
+    return [f"Position-only rows: the legs of {', '.join(robots)} have fewer than 6 joints, so their targets "
+            "are foot positions (3 rows of the Jacobian) and every experiment on them is position only.", ""]
+
+
 def _outcome(row: dict) -> str:
     """status, plus the library's first message clause for IK steps (e.g. "singular matrix ...")."""
     first = str(row.get("message", "")).split(";")[0].strip()
@@ -110,10 +127,15 @@ def singularity_section(out_dir: Path) -> str:
     ]
     lines += _skipped(df, "family")
     at = _ok(df)
-    at = at[at["offset"] == 0]
-    lines += ["At the singular posture (offset 0):", ""]
-    lines += [_md(at[["robot", "family", "swept_joint", "jacobian", "det", "rank", "lu_min_pivot", "qr_min_diag",
-                      "sigma_min", "condition", "manipulability", "within_limits"]], ".3g"), ""]
+    if at.empty or "offset" not in at.columns:  # e.g. 3-joint legs: no family of the lecture applies
+        lines += ["No singular family of the lecture applies to the legs of this run (the rows above say why).", ""]
+    else:
+        at = at[at["offset"] == 0]
+        at = at.assign(targets=[_targets(j) for j in at["jacobian"]])
+        lines += ["At the singular posture (offset 0; `targets`: position only for a leg under 6 joints, "
+                  "whose task Jacobian is its 3 position rows):", ""]
+        lines += [_md(at[["robot", "family", "swept_joint", "targets", "jacobian", "det", "rank", "lu_min_pivot",
+                          "qr_min_diag", "sigma_min", "condition", "manipulability", "within_limits"]], ".3g"), ""]
     if not _ok(cost).shape[0]:
         return "\n".join(lines + [f"Cost of the measures: {cost['status'].iloc[0]}.", ""])
     cost = _ok(cost)
@@ -200,5 +222,6 @@ def report_section(out_dir: Path) -> str:
     out_dir = Path(out_dir)
     parts = ["## The lecture's experiments", "",
              "Each lecture claim with a number or a figure, recomputed (bench/lecture).", ""]
+    parts += _position_only(out_dir)
     parts += [jacobian_section(out_dir), singularity_section(out_dir), sweep_section(out_dir)]
     return "\n".join(parts).rstrip() + "\n"
