@@ -27,12 +27,13 @@ import pandas as pd
 
 from .results import (MACHINE_COLUMN, atomic_write_text, machine_of, read_with_machine, validate_summary,
                       write_summary, write_table)
-from .shard import ROW_KEYS, ik_runs_key
+from .shard import DERIVED_TABLES, PER_SHARD_FILES, ROW_KEYS, ik_runs_key
 
 TIMING, SUMMARY, CONFORMANCE = "timing.csv", "ik_summary.csv", "conformance.csv"
 RUNS = ("ik_runs.csv", "ik_runs.csv.gz")  # the per-solve table, plain or gzip (bench/cli.py PROFILES)
 RAW_TIMING = "timing_pytest_benchmark.json"
 REBUILT = ("REPORT.md",)  # written by the report step after the merge
+RUN_META = "run.meta.json"  # each input's step times (bench/runs/runner.py): kept one per input
 CONFORMANCE_NUMERIC = ("value", "n_configs", "n_frames")
 # settings that must agree between two inputs' copies of a file (robots and libraries may differ)
 SAME_SETTINGS = ("ik_settings", "n_configs")
@@ -275,7 +276,7 @@ def merge(folders, out: Path) -> list[Path]:
     if out.exists() and any(out.iterdir()):
         raise MergeError(f"--out {out} is not empty: merge writes a new folder")
     parts = {name: [load_part(f, name) for f in folders if (f / name).is_file()]
-             for name in sorted({n for f in folders for n in table_names(f)})}
+             for name in sorted({n for f in folders for n in table_names(f)} - set(DERIVED_TABLES))}
     every = [p for copies in parts.values() for p in copies]
     check_run(every)
     for copies in parts.values():
@@ -317,8 +318,25 @@ def merge(folders, out: Path) -> list[Path]:
     raw = merge_raw_timing(folders, out)
     written += [raw] if raw else []
     written += copy_other_files(folders, out)
-    written += rebuild_report(out, robots, libraries, every)
+    written += rebuild_report(out, robots, libraries, every)  # derives DERIVED_TABLES from the merged tables
+    written += [merge_run_meta(folders, out)]
     return written
+
+
+def merge_run_meta(folders: list[Path], out: Path) -> Path:
+    """out/run.meta.json: the step times of every input (one entry per shard or run), as each wrote them."""
+    inputs = []
+    for folder in folders:
+        path = folder / RUN_META
+        try:
+            meta = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            meta = {}
+        inputs.append({"folder": str(folder), "shard": meta.get("shard", ""), "machine": machine_of(meta) if meta else "",
+                       "steps": meta.get("steps", []), "total_seconds": meta.get("total_seconds")})
+    merged = {"step": "merge", "utc_date": datetime.now(timezone.utc).strftime("%Y-%m-%dT%H:%M:%SZ"),
+              "merged_from": inputs}
+    return atomic_write_text(out / RUN_META, json.dumps(merged, indent=1) + "\n")
 
 
 def copy_other_files(folders: list[Path], out: Path) -> list[Path]:
@@ -328,7 +346,8 @@ def copy_other_files(folders: list[Path], out: Path) -> list[Path]:
     for folder in folders:
         for path in sorted(folder.iterdir()):
             if (path.is_file() and not path.name.startswith(".") and not path.name.endswith((".csv", ".csv.gz"))
-                    and not path.name.endswith(".meta.json") and path.name not in (RAW_TIMING, *REBUILT)):
+                    and not path.name.endswith(".meta.json")
+                    and path.name not in (RAW_TIMING, *REBUILT, *DERIVED_TABLES, *PER_SHARD_FILES)):
                 holders.setdefault(path.name, []).append(path)
     copied = []
     for name, paths in holders.items():

@@ -7,7 +7,10 @@ A cell is the smallest piece of a step that needs nothing from the others:
     conformance  robot × library: the rows of the pairs (library, later library in the run's
                  library order), so the N shards' rows together are every pair exactly once
     lecture, fast_targets   the whole step is one cell
-    report       every shard writes the report of its own folder (merge rebuilds it)
+    report       every shard writes the report of its own folder (merge rebuilds it), with the
+                 tables the report derives from the others (DERIVED_TABLES: scaling.csv from
+                 timing.csv): merge ignores the shards' copies and derives them once, from the
+                 merged tables, in its report step
 
 Assignment: the cells under one parent key (for IK: the workload × start × profile cells of a
 robot/library/method; for timing and conformance: the libraries of a robot) are sorted and dealt
@@ -31,6 +34,9 @@ from dataclasses import dataclass
 FLAG = "--shard"
 SPLIT_STEPS = ("conformance", "timing", "ik")  # split their cells themselves (ctx.shard)
 EVERY_SHARD_STEPS = ("report",)  # each shard reports its own folder
+# files the report step derives from the other tables: not merged, derived again from the merged ones
+DERIVED_TABLES = ("scaling.csv", "scaling.png")
+PER_SHARD_FILES = ("timing_pytest.log",)  # a shard's own log: not carried into a merge
 
 _CASE = ("library", "robot", "operation", "method", "setting", "workload", "start_policy", "metric")
 ROW_KEYS = {

@@ -1,5 +1,9 @@
 """The step runner: STEPS in order, elapsed time per step, a failed step reported and the others run.
 
+Every step's seconds and status ("done", "failed", "interrupted", "not in shard K/N") go to
+<out>/run.meta.json (RUN_META, rewritten after each step; a run of one step updates that step's
+entry) and, at the end, to a table of step times just above the run's summary line.
+
 A step is one line of STEPS: a name, the function "module:function" (imported only when the
 step runs, so `report` never imports torch), and a help text. The function takes the
 RunContext and returns the paths it wrote.
@@ -8,6 +12,7 @@ RunContext and returns the paths it wrote.
 from __future__ import annotations
 
 import importlib
+import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -32,6 +37,9 @@ STEPS = (
 )
 
 
+RUN_META = "run.meta.json"  # the run's step times and statuses (bench/merge.py keeps one per shard)
+
+
 def resolve_step(step: Step):
     """The step's function (an import error is a bug of the suite, and propagates)."""
     module, _, function = step.target.partition(":")
@@ -39,7 +47,7 @@ def resolve_step(step: Step):
 
 
 def run_steps(ctx: RunContext, steps) -> int:
-    """Run steps in order; print elapsed time per step; 1 if any failed."""
+    """Run steps in order; print elapsed time per step, then the table of step times; 1 if any failed."""
     failed, written_so_far = [], []
     total = time.perf_counter()
     try:  # every step's function before any runs: a step that cannot be imported is a bug, said at once
@@ -47,15 +55,18 @@ def run_steps(ctx: RunContext, steps) -> int:
     except (ImportError, AttributeError) as exc:
         print(f"== cannot run: {type(exc).__name__}: {exc}", file=ctx.progress_stream)
         return 1
+    times = StepTimes(ctx)
     for step, function in zip(steps, functions):
         start = time.perf_counter()
         print(f"== {step.name}: {step.help}", file=ctx.progress_stream, flush=True)
         if ctx.shard and not ctx.shard.runs_step(step.name):
             print(f"== {step.name}: not in shard {ctx.shard} (one cell, another shard's)", file=ctx.progress_stream)
+            times.record(step.name, f"not in shard {ctx.shard}", 0.0)
             continue
         try:
             written = function(ctx) or []
         except KeyboardInterrupt:
+            times.record(step.name, "interrupted", time.perf_counter() - start)
             _interrupted(ctx, step, written_so_far)
             raise
         except Exception as exc:  # noqa: BLE001 - one failing step must not stop the others
@@ -63,14 +74,54 @@ def run_steps(ctx: RunContext, steps) -> int:
 
             traceback.print_exc()
             failed.append(step.name)
+            times.record(step.name, "failed", time.perf_counter() - start)
             print(f"== {step.name}: FAILED after {time.perf_counter() - start:.1f} s: {exc}", file=ctx.progress_stream)
             continue
+        times.record(step.name, "done", time.perf_counter() - start)
         written_so_far += [Path(p) for p in written]
         names = ", ".join(_shown(p) for p in written)
         print(f"== {step.name}: done in {time.perf_counter() - start:.1f} s  {names}", file=ctx.progress_stream)
+    print(times.table(), file=ctx.progress_stream)
     print(f"== total {time.perf_counter() - total:.1f} s" + (f"; failed: {', '.join(failed)}" if failed else ""),
-          file=ctx.progress_stream)
+          file=ctx.progress_stream, flush=True)
     return 1 if failed else 0
+
+
+class StepTimes:
+    """The run's step times: {step: {"status", "seconds"}} in ctx.out / RUN_META, kept after every step.
+
+    Entries of steps this invocation does not run are kept from the file (`python -m bench report`
+    after a run updates the report's entry only)."""
+
+    def __init__(self, ctx: RunContext):
+        self.ctx, self.path = ctx, Path(ctx.out) / RUN_META
+        self.steps: dict[str, dict] = {}
+        self.this_run: list[str] = []
+        try:
+            old = json.loads(self.path.read_text(encoding="utf-8"))
+            if old.get("seed") == ctx.seed and old.get("profile") == ctx.profile.name \
+                    and old.get("shard", "") == (str(ctx.shard) if ctx.shard else ""):
+                self.steps = {s["step"]: s for s in old.get("steps", [])}
+        except (OSError, ValueError, KeyError, TypeError, AttributeError):
+            pass
+
+    def record(self, step: str, status: str, seconds: float) -> None:
+        from ..results import atomic_write_text
+
+        self.steps[step] = {"step": step, "status": status, "seconds": round(seconds, 3)}
+        self.this_run.append(step)
+        order = [s.name for s in STEPS]
+        steps = sorted(self.steps.values(), key=lambda s: order.index(s["step"]) if s["step"] in order else len(order))
+        meta = self.ctx.metadata("run", shard=str(self.ctx.shard) if self.ctx.shard else "", steps=steps,
+                                 total_seconds=round(sum(s["seconds"] for s in steps), 3))
+        atomic_write_text(self.path, json.dumps(meta, indent=1, default=str) + "\n")
+
+    def table(self) -> str:
+        """The steps of this invocation: step, status, seconds (printed before the summary line)."""
+        rows = [self.steps[name] for name in self.this_run]
+        lines = ["== step times (" + _shown(self.path) + ")", f"   {'step':<14}{'status':<22}{'seconds':>9}"]
+        lines += [f"   {r['step']:<14}{r['status']:<22}{r['seconds']:>9.1f}" for r in rows]
+        return "\n".join(lines)
 
 
 def _shown(path) -> str:

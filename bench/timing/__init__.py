@@ -1,11 +1,9 @@
-"""pytest-benchmark timing files (bench_*.py), run by `python -m bench timing`.
+"""pytest-benchmark timing files (test_*.py), run by `python -m bench timing` or by hand:
 
-They are not collected by the normal test run (testpaths = ["tests"] and
-their names do not match test_*.py). Run them by hand with
+    pytest bench/timing -k "op3 and pinocchio"
+    pytest bench/timing --robot op3 --library pinocchio --benchmark-autosave
+    pytest bench/timing --robot op3 --library pinocchio --benchmark-compare --benchmark-histogram
 
-    BENCH_TIMING_CONFIG='{"robots": ["op3"], "libraries": ["pinocchio"]}' \\
-    python -m pytest bench/timing -p no:cacheprovider -o python_files='bench_*.py' \\
-        --benchmark-disable-gc --benchmark-json=timing.json
-
-config.py documents the configuration keys.
+The normal test run does not collect them (testpaths = ["tests"]). conftest.py documents the
+options, config.py the configuration the timing step passes in $BENCH_TIMING_CONFIG.
 """

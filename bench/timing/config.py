@@ -59,6 +59,26 @@ class TimingConfig:
         every = [(robot, library) for robot in self.robots for library in self.libraries]
         return every if self.cells is None else [pair for pair in every if pair in self.cells]
 
+    @classmethod
+    def for_pytest(cls) -> TimingConfig:
+        """A plain `pytest bench/timing` (no $BENCH_TIMING_CONFIG): the OP3, every library available
+        here, small budgets (seconds per library, not the profiles' sizes)."""
+        from bench.adapters import available_adapters
+
+        return cls(robots=("op3",), libraries=tuple(available_adapters()), batch_sizes=(1, 100), budget_s=0.05,
+                   min_rounds=3, max_rounds=200)
+
+    def with_cases(self, robots=None, libraries=None) -> TimingConfig:
+        """This configuration with other robots and/or libraries (None keeps them)."""
+        from dataclasses import replace
+
+        return replace(self, robots=tuple(robots) if robots else self.robots,
+                       libraries=tuple(libraries) if libraries else self.libraries)
+
+    @staticmethod
+    def in_env() -> bool:
+        return bool(os.environ.get(ENV_VAR))
+
     def to_env(self) -> str:
         return json.dumps(asdict(self))
 

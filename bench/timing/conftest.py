@@ -1,6 +1,15 @@
 """Fixtures of the timing benchmarks: cases, adapters, workloads, calibrated timing.
 
-Cases are parametrised over the configured robots × libraries (see config.py).
+Run as pytest-benchmark users do (the files are test_*.py):
+
+    pytest bench/timing -k "op3 and pinocchio"
+    pytest bench/timing --robot op3 --library pinocchio --library reference --benchmark-autosave
+    pytest bench/timing --robot op3 --benchmark-compare --benchmark-histogram
+
+Cases are parametrised over the configured robots × libraries: `python -m bench timing` passes
+its configuration in $BENCH_TIMING_CONFIG (config.py); without it, --robot (repeatable; a
+registered or example-robot-data name or a URDF path; default op3) and --library (repeatable;
+default every library available here) at the small budgets of TimingConfig.for_pytest.
 An adapter that cannot run is a skip whose reason ("not run: no GPU",
 "not installed: ...", "not supported") is written to the status file, so that
 timing.csv says why a cell is empty instead of dropping it.
@@ -26,9 +35,41 @@ import pytest
 from bench.threads import use_single_thread
 from bench.timing.config import TimingConfig
 
-CONFIG = TimingConfig.from_env()
+CONFIG = TimingConfig()  # replaced in pytest_configure (the step's $BENCH_TIMING_CONFIG, or the options)
 use_single_thread()  # every library on one core, torch included (bench/threads.py)
 _OUTCOMES: list[dict] = []
+
+
+def pytest_addoption(parser):
+    group = parser.getgroup("bench timing", "the suite's timing benchmarks (bench/timing)")
+    group.addoption("--robot", action="append", default=None, metavar="ROBOT",
+                    help="robot to time (repeatable): a registered or example-robot-data name, or a "
+                         ".urdf/.xacro path (default: op3, or $BENCH_TIMING_CONFIG's robots)")
+    group.addoption("--library", action="append", default=None, metavar="LIB",
+                    help="library (adapter name) to time (repeatable; default: every library available "
+                         "here, or $BENCH_TIMING_CONFIG's libraries)")
+
+
+def pytest_configure(config):
+    """CONFIG: $BENCH_TIMING_CONFIG when the timing step set it, else TimingConfig.for_pytest();
+    --robot / --library replace its robots / libraries."""
+    global CONFIG
+    robots, libraries = config.getoption("--robot"), config.getoption("--library")
+    if libraries:
+        from bench.adapters import ADAPTERS
+
+        unknown = sorted(set(libraries) - set(ADAPTERS))
+        if unknown:
+            raise pytest.UsageError(f"--library {', '.join(unknown)}: unknown; known: {', '.join(ADAPTERS)}")
+    if robots:
+        from robots import resolve_robot
+
+        try:
+            robots = [resolve_robot(robot).name for robot in robots]
+        except (ValueError, OSError) as exc:
+            raise pytest.UsageError(f"--robot: {exc}") from None
+    CONFIG = TimingConfig.from_env() if TimingConfig.in_env() else TimingConfig.for_pytest()
+    CONFIG = CONFIG.with_cases(robots=robots, libraries=libraries)
 
 
 # -- adapters and workloads -------------------------------------------------------------

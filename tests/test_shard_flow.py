@@ -1,0 +1,87 @@
+"""The README's shard flow, every step: `run --shard K/N --out sK` for K = 1..N, `merge s1 .. sN --out m`,
+against one unsharded run of the same command (N = 2 and 3; op3, two libraries, tiny sizes)."""
+from __future__ import annotations
+
+import json
+import re
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from bench.cli import main
+from bench.profiles import PROFILES
+from bench.results import read_table
+from bench.runs.runner import RUN_META, STEPS
+
+TINY = replace(PROFILES["smoke"], name="tiny_shard_flow", conformance_configs=3, ik_reachable=2,
+               ik_near_singular=1, ik_unreachable=1, timing_budget_s=0.001, timing_min_rounds=1,
+               timing_max_rounds=1, batch_sizes=(1,), fast_configs=10, fast_repeats=1, fast_peer_targets=2,
+               fast_compile_times=False)
+COMMAND = ["--profile", TINY.name, "--robot", "op3", "--library", "reference", "pinocchio", "--seed", "7"]
+# columns and long-schema metrics that hold a time: they differ between any two runs
+TIMING_COLUMN = re.compile(r"time|_us$|_s$|seconds|elapsed|calibration|machine")
+TIME_UNITS = {"s", "ms", "us", "µs", "ns"}
+
+
+@pytest.fixture(autouse=True)
+def tiny_profile(monkeypatch):
+    monkeypatch.setitem(PROFILES, TINY.name, TINY)  # the CLI's --profile choices and merge's report read PROFILES
+
+
+def comparable(frame: pd.DataFrame) -> pd.DataFrame:
+    """The table without its timings, every cell as text (numbers to 9 significant digits), rows sorted."""
+    frame = frame[[c for c in frame.columns if not TIMING_COLUMN.search(c)]].copy()
+    if {"unit", "value", "metric"} <= set(frame.columns):
+        timed = frame["unit"].isin(TIME_UNITS) | frame["metric"].astype(str).str.contains("time")
+        frame.loc[timed, "value"] = np.nan
+    for column in frame.columns:
+        numbers = pd.to_numeric(frame[column], errors="coerce")
+        if numbers.notna().sum() == frame[column].notna().sum():
+            frame[column] = ["" if pd.isna(v) else f"{v:.9g}" for v in numbers]
+        else:
+            frame[column] = ["" if pd.isna(v) else str(v) for v in frame[column]]
+    return frame.sort_values(list(frame.columns), kind="stable").reset_index(drop=True)
+
+
+@pytest.fixture(scope="module")
+def one_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("one") / "results"
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setitem(PROFILES, TINY.name, TINY)
+        assert main(["run", *COMMAND, "--out", str(out)]) == 0
+    return out
+
+
+@pytest.mark.end_to_end
+@pytest.mark.parametrize("count", [2, 3])
+def test_sharded_and_merged_equals_one_run(one_run, tmp_path, count, capsys):
+    shards = [tmp_path / f"shard{k}" for k in range(1, count + 1)]
+    for k, out in enumerate(shards, 1):
+        assert main(["run", *COMMAND, "--shard", f"{k}/{count}", "--out", str(out)]) == 0
+    merged = tmp_path / "merged"
+    assert main(["merge", *map(str, shards), "--out", str(merged)]) == 0, capsys.readouterr().err
+
+    tables = sorted(p.name for p in one_run.glob("*.csv"))
+    assert sorted(p.name for p in merged.glob("*.csv")) == tables
+    assert {"conformance.csv", "timing.csv", "ik_runs.csv", "ik_summary.csv", "scaling.csv",
+            "lecture_jacobian_speeds.csv"} <= set(tables)
+    for name in tables:
+        single, joined = comparable(read_table(one_run / name)), comparable(read_table(merged / name))
+        assert list(single.columns) == list(joined.columns), name
+        pd.testing.assert_frame_equal(joined, single, obj=name)
+
+    headings = [line for line in (one_run / "REPORT.md").read_text().splitlines() if line.startswith("## ")]
+    merged_report = (merged / "REPORT.md").read_text()
+    assert headings and all(h in merged_report.splitlines() for h in headings)
+    assert "Not run yet" not in merged_report.split("## Scaling", 1)[1].split("\n## ", 1)[0]
+
+    # every step ran in exactly one shard or in every shard; the merge keeps each shard's step times
+    meta = json.loads((merged / RUN_META).read_text())
+    assert sorted(m["shard"] for m in meta["merged_from"]) == [f"{k}/{count}" for k in range(1, count + 1)]
+    for step in (s.name for s in STEPS):
+        ran = [m["shard"] for m in meta["merged_from"] for s in m["steps"] if s["step"] == step
+               and s["status"] == "done"]
+        assert len(ran) in (1, count), (step, ran)

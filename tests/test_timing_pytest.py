@@ -1,0 +1,89 @@
+"""bench/timing as pytest-benchmark users run it (`pytest bench/timing ...`), and the timing step's
+one line per robot and library."""
+from __future__ import annotations
+
+import importlib.util
+import io
+import json
+import os
+import subprocess
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import pytest
+
+import bench.timing
+from bench.profiles import PROFILES
+from bench.results import read_table
+from bench.runs.context import RunContext
+
+TIMING_DIR = Path(bench.timing.__file__).parent
+TINY = {"budget_s": 0.001, "min_rounds": 1, "max_rounds": 2, "batch_sizes": [1]}  # $BENCH_TIMING_CONFIG
+
+
+def _pytest(tmp_path, *args, config=None):
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    env.pop("BENCH_TIMING_CONFIG", None)
+    if config is not None:
+        env["BENCH_TIMING_CONFIG"] = json.dumps(config)
+    return subprocess.run([sys.executable, "-m", "pytest", str(TIMING_DIR), "-p", "no:cacheprovider", *args],
+                          capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+
+
+@pytest.mark.end_to_end
+def test_pytest_bench_timing_with_options_autosave_compare_histogram(tmp_path):
+    """--robot/--library choose the cases, -k filters them, autosave then compare finds the saved run,
+    and --benchmark-histogram draws (or names pygal, pytest-benchmark's histogram extra, when absent)."""
+    storage = f"--benchmark-storage={tmp_path / 'store'}"
+    chosen = ["--robot", "op3", "--library", "reference", "-k", "op3 and reference and (test_fk or test_jacobian)"]
+    saved = _pytest(tmp_path, *chosen, "--benchmark-autosave", storage, config=TINY)
+    assert saved.returncode == 0, saved.stdout[-3000:] + saved.stderr[-2000:]
+    assert "test_fk[op3-reference]" in saved.stdout and "test_jacobian[op3-reference]" in saved.stdout
+    assert "pinocchio" not in saved.stdout and "passed" in saved.stdout.splitlines()[-1]
+    assert len(list((tmp_path / "store").rglob("0001_*.json"))) == 1
+
+    compared = _pytest(tmp_path, *chosen, "--benchmark-compare", storage, config=TINY)
+    assert compared.returncode == 0 and "0001" in compared.stdout, compared.stdout[-3000:]
+
+    histogram = _pytest(tmp_path, *chosen, f"--benchmark-histogram={tmp_path / 'hist'}", storage, config=TINY)
+    if importlib.util.find_spec("pygal") is not None:
+        assert histogram.returncode == 0 and list(tmp_path.glob("hist*.svg")), histogram.stdout[-3000:]
+    else:
+        assert "pygal" in histogram.stdout + histogram.stderr
+
+
+def test_unknown_library_option_is_a_usage_error(tmp_path):
+    done = _pytest(tmp_path, "--library", "pinochio", "--co", config=TINY)
+    assert done.returncode == 4 and "--library pinochio: unknown" in done.stdout + done.stderr
+
+
+@pytest.mark.end_to_end
+def test_timing_step_prints_one_line_per_robot_and_library(tmp_path):
+    """The step's log is one line per robot × library (not pytest-benchmark's table, which is in the
+    JSON and in timing_pytest.log)."""
+    from bench.steps.timing import PYTEST_LOG, run_step
+
+    profile = replace(PROFILES["smoke"], timing_budget_s=0.001, timing_min_rounds=1, timing_max_rounds=1,
+                      batch_sizes=(1,))
+    stream = io.StringIO()
+    ctx = RunContext(out=tmp_path, profile=profile, robots=("op3",), libraries=("reference", "no_gpu_here"),
+                     seed=1, progress_stream=stream)
+    with pytest.MonkeyPatch.context() as mp:  # the library exists in the step's pytest process only
+        plugin = tmp_path / "plugin"
+        plugin.mkdir()
+        (plugin / "no_gpu_plugin.py").write_text(
+            "from bench.adapters import ADAPTERS, AdapterUnavailable\nfrom bench.adapters.base import Adapter\n"
+            "class NoGPU(Adapter):\n    name, library = 'no_gpu_here', 'no-gpu-library'\n"
+            "    def __init__(self, spec):\n        raise AdapterUnavailable('not run: no GPU')\n"
+            "    def fk(self, q, frames): ...\n    def jacobian(self, q, frame): ...\n"
+            "ADAPTERS['no_gpu_here'] = NoGPU\n")
+        mp.setenv("PYTHONPATH", os.pathsep.join([str(plugin), *sys.path]))
+        mp.setenv("PYTEST_PLUGINS", "no_gpu_plugin")
+        run_step(ctx)
+    lines = [line for line in stream.getvalue().splitlines() if line.startswith("[timing] op3")]
+    assert len(lines) == 2, stream.getvalue()
+    assert lines[0].startswith("[timing] op3 reference: ") and "cases timed; median fk " in lines[0]
+    assert lines[1] == "[timing] op3 no_gpu_here: not timed: not run: no GPU"
+    assert "Legend" not in stream.getvalue() and "Legend" in (tmp_path / PYTEST_LOG).read_text()
+    assert (read_table(tmp_path / "timing.csv")["library"] == "reference").any()
