@@ -1,7 +1,9 @@
 """nox sessions: `nox -s tests`, `nox -s bench [-- --full]`, `nox -s report`.
 
 Each session installs the project with its pinned extras into its own
-virtual environment under .nox/, so a fresh clone needs nothing else.
+virtual environment under .nox/, so a fresh clone needs nothing else. bench and
+report install it as a user does (not editable: what the wheel holds is what runs;
+tests/test_packaging.py checks the wheel); tests installs it editable.
 """
 
 import nox
@@ -21,12 +23,12 @@ def tests(session):
 @nox.session
 def bench(session):
     """The benchmark: conformance, timing, IK protocol and lecture experiments into results/."""
-    session.install("-e", ".[bench]")
+    session.install(".[bench]")
     session.run("python", "-m", "bench", "run", *session.posargs)
 
 
 @nox.session
 def report(session):
     """Rebuild results/REPORT.md and the plots from the CSVs already in results/."""
-    session.install("-e", ".[bench]")
+    session.install(".[bench]")
     session.run("python", "-m", "bench", "report", *session.posargs)
