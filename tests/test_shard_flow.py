@@ -31,19 +31,33 @@ def tiny_profile(monkeypatch):
     monkeypatch.setitem(PROFILES, TINY.name, TINY)  # the CLI's --profile choices and merge's report read PROFILES
 
 
-def comparable(frame: pd.DataFrame) -> pd.DataFrame:
-    """The table without its timings, every cell as text (numbers to 9 significant digits), rows sorted."""
+def comparable(frame: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
+    """(the table without its timings, rows in a canonical order; its numeric columns). The IK summary
+    of a merge is recomputed from ik_runs.csv's 10 significant digits, so numbers agree to ~1e-9, not
+    to the last bit: the order uses them to 6 digits, the comparison with a relative tolerance."""
     frame = frame[[c for c in frame.columns if not TIMING_COLUMN.search(c)]].copy()
     if {"unit", "value", "metric"} <= set(frame.columns):
         timed = frame["unit"].isin(TIME_UNITS) | frame["metric"].astype(str).str.contains("time")
         frame.loc[timed, "value"] = np.nan
+    numeric = []
     for column in frame.columns:
         numbers = pd.to_numeric(frame[column], errors="coerce")
-        if numbers.notna().sum() == frame[column].notna().sum():
-            frame[column] = ["" if pd.isna(v) else f"{v:.9g}" for v in numbers]
+        if numbers.notna().sum() == frame[column].notna().sum() and frame[column].dtype != bool:
+            frame[column] = numbers.astype(float)
+            numeric.append(column)
         else:
             frame[column] = ["" if pd.isna(v) else str(v) for v in frame[column]]
-    return frame.sort_values(list(frame.columns), kind="stable").reset_index(drop=True)
+    order = frame.assign(**{c: [("" if pd.isna(v) else f"{v:.6g}") for v in frame[c]] for c in numeric})
+    return frame.loc[order.sort_values(list(order.columns), kind="stable").index].reset_index(drop=True), numeric
+
+
+def assert_same_table(joined: pd.DataFrame, single: pd.DataFrame, name: str) -> None:
+    (a, numeric), (b, _) = comparable(joined), comparable(single)
+    assert list(a.columns) == list(b.columns) and len(a) == len(b), name
+    text = [c for c in a.columns if c not in numeric]
+    pd.testing.assert_frame_equal(a[text], b[text], obj=name)
+    for column in numeric:
+        assert np.allclose(a[column], b[column], rtol=1e-7, atol=1e-12, equal_nan=True), (name, column)
 
 
 @pytest.fixture(scope="module")
@@ -69,9 +83,7 @@ def test_sharded_and_merged_equals_one_run(one_run, tmp_path, count, capsys):
     assert {"conformance.csv", "timing.csv", "ik_runs.csv", "ik_summary.csv", "scaling.csv",
             "lecture_jacobian_speeds.csv"} <= set(tables)
     for name in tables:
-        single, joined = comparable(read_table(one_run / name)), comparable(read_table(merged / name))
-        assert list(single.columns) == list(joined.columns), name
-        pd.testing.assert_frame_equal(joined, single, obj=name)
+        assert_same_table(read_table(merged / name), read_table(one_run / name), name)
 
     headings = [line for line in (one_run / "REPORT.md").read_text().splitlines() if line.startswith("## ")]
     merged_report = (merged / "REPORT.md").read_text()
