@@ -35,6 +35,9 @@ class Profile:
     fast_peer_targets: int  # fast_targets: targets the slow peers' IK solves one by one
     fast_compile_times: bool  # fast_targets: measure numba's compile times in a fresh process
     ik_runs_file: str = "ik_runs.csv"
+    # the plain lecture reference (adapter "reference") solves the first K targets of each IK workload,
+    # a sample labelled as such (its per-target correctness is the question, not its speed); 0: all
+    ik_reference_sample: int = 0
 
     def ik_sizes(self) -> dict[str, int]:
         """Targets per IK workload: reachable, near_singular (each of its families), unreachable."""
@@ -51,7 +54,7 @@ def load_profiles(path: Path = PROFILES_FILE) -> dict[str, Profile]:
     with path.open("rb") as f:
         table = tomllib.load(f)
     names = {f.name for f in fields(Profile)} - {"name"}
-    required = {f.name for f in fields(Profile) if f.default is f.default_factory} - {"name", "ik_runs_file"}
+    required = {f.name for f in fields(Profile) if f.default is f.default_factory} - {"name"}
     profiles = {}
     for name, entry in table.items():
         unknown, missing = set(entry) - names, required - set(entry)

@@ -9,8 +9,26 @@ from ..measure.progress import ProgressLine
 from ..profiles import PROFILES
 from ..runs.context import RUNS_FLOAT_FORMAT, RunContext
 
+SAMPLED_LIBRARY = "reference"  # the plain lecture reference: the profile's ik_reference_sample targets
+
+
+def sampled(workload, k: int):
+    """The first k targets of workload (all when k is 0 or ≥ its size): the same targets, frames and
+    start rows as the other libraries' first k (the start generators fill row by row)."""
+    from dataclasses import replace
+
+    if not k or k >= len(workload):
+        return workload
+    cut = {name: getattr(workload, name)[:k] for name in ("q", "frames", "targets", "measure")
+           if getattr(workload, name) is not None}
+    return replace(workload, **cut)
+
+
 def run_step(ctx: RunContext) -> list[Path]:
-    """The IK protocol on every workload → ik_runs.csv (per solve) and ik_summary.csv."""
+    """The IK protocol on every workload → ik_runs.csv (per solve) and ik_summary.csv.
+
+    The plain reference solves a sample, the first profile.ik_reference_sample targets of each
+    workload (its rows' workload_size says so; the metadata's ik_reference_sample too)."""
     import pandas as pd
 
     from ..adapters import make_adapter
@@ -47,15 +65,28 @@ def run_step(ctx: RunContext) -> list[Path]:
             progress = ProgressLine(f"ik {robot}", ctx.progress_stream)
             keep = ctx.shard.ik_groups(robot, ctx.libraries, [w.spec.family for w in workloads], START_POLICIES,
                                        settings.profiles) if ctx.shard else None
-            runs, status = run_ik_protocol(robot, libraries, workloads, START_POLICIES, settings, ctx.seed,
-                                           progress=progress, previous=previous, on_group_done=save_group,
-                                           keep=keep)
+            k = profile.ik_reference_sample
+            parts = [({n: f for n, f in libraries.items() if n != SAMPLED_LIBRARY}, workloads),
+                     ({n: f for n, f in libraries.items() if n == SAMPLED_LIBRARY}, [sampled(w, k) for w in workloads])]
+            for chosen, chosen_workloads in parts:
+                if not chosen:
+                    continue
+                runs, status = run_ik_protocol(robot, chosen, chosen_workloads, START_POLICIES, settings, ctx.seed,
+                                               progress=progress, previous=previous, on_group_done=save_group,
+                                               keep=keep)
+                finished.append(runs)
+                status_rows += status
             progress.close()
-            finished.append(runs)
-            status_rows += status
     runs = pd.concat(finished, ignore_index=True) if finished else pd.DataFrame(columns=list(RUN_COLUMNS))
+    rank = {"robot": {r: i for i, r in enumerate(ctx.robots)}, "library": {n: i for i, n in enumerate(ctx.libraries)}}
+    order = pd.DataFrame({key: runs[key].map(ranks) for key, ranks in rank.items()})  # the run's order again
+    runs = runs.loc[order.sort_values(list(order.columns), kind="stable").index].reset_index(drop=True)
     meta = ctx.metadata("ik", ik_settings=settings.__dict__ | {"profiles": list(settings.profiles)},
-                        torch_threads=THREADS, workload_sizes=profile.ik_sizes())
+                        torch_threads=THREADS, workload_sizes=profile.ik_sizes(),
+                        ik_reference_sample=({"library": SAMPLED_LIBRARY, "targets_per_workload":
+                                              profile.ik_reference_sample,
+                                              "note": "the first K targets of each workload (a sample)"}
+                                             if profile.ik_reference_sample else None))
     write_table(runs, runs_csv, meta, RUNS_FLOAT_FORMAT)
     write_summary(summarize_runs(runs, settings, status_rows), summary_csv, meta)
     for other in {p.ik_runs_file for p in PROFILES.values()} - {runs_csv.name}:
