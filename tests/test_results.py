@@ -150,7 +150,7 @@ def test_timing_step_end_to_end(tmp_path):
     assert (tmp_path / "timing_pytest_benchmark.json").is_file()
     assert read_metadata(written[0])["timing_config"]["batch_sizes"] == [1, 3]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["timing.csv", "timing.meta.json",
-                                                          "timing_pytest_benchmark.json"]
+                                                          "timing_pytest.log", "timing_pytest_benchmark.json"]
 
 
 def test_gzip_table_round_trip(tmp_path):

@@ -80,7 +80,10 @@ def _adapter(robot: str, library: str):
     """(adapter, "") or (None, reason); built once per session."""
     from bench.adapters import open_adapter
 
-    return open_adapter(library, robot)
+    try:
+        return open_adapter(library, robot)
+    except ValueError as exc:  # a name no adapter has (the step's libraries are checked by the CLI)
+        return None, f"error: {exc}"
 
 
 def get_adapter(robot: str, library: str):
