@@ -114,7 +114,12 @@ class StepTimes:
         steps = sorted(self.steps.values(), key=lambda s: order.index(s["step"]) if s["step"] in order else len(order))
         meta = self.ctx.metadata("run", shard=str(self.ctx.shard) if self.ctx.shard else "", steps=steps,
                                  total_seconds=round(sum(s["seconds"] for s in steps), 3))
-        atomic_write_text(self.path, json.dumps(meta, indent=1, default=str) + "\n")
+        try:
+            atomic_write_text(self.path, json.dumps(meta, indent=1, default=str) + "\n")
+        except OSError as exc:  # the step times must not fail the run; say it once
+            if not getattr(self, "_warned", False):
+                print(f"== cannot write {self.path}: {exc.strerror or exc}", file=self.ctx.progress_stream)
+                self._warned = True
 
     def table(self) -> str:
         """The steps of this invocation: step, status, seconds (printed before the summary line)."""
