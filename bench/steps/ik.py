@@ -66,8 +66,9 @@ def run_step(ctx: RunContext) -> list[Path]:
             keep = ctx.shard.ik_groups(robot, ctx.libraries, [w.spec.family for w in workloads], START_POLICIES,
                                        settings.profiles) if ctx.shard else None
             k = profile.ik_reference_sample
-            parts = [({n: f for n, f in libraries.items() if n != SAMPLED_LIBRARY}, workloads),
-                     ({n: f for n, f in libraries.items() if n == SAMPLED_LIBRARY}, [sampled(w, k) for w in workloads])]
+            parts = [(libraries, workloads)] if not k else [
+                ({n: f for n, f in libraries.items() if n != SAMPLED_LIBRARY}, workloads),
+                ({n: f for n, f in libraries.items() if n == SAMPLED_LIBRARY}, [sampled(w, k) for w in workloads])]
             for chosen, chosen_workloads in parts:
                 if not chosen:
                     continue
