@@ -87,3 +87,13 @@ def test_timing_step_prints_one_line_per_robot_and_library(tmp_path):
     assert lines[1] == "[timing] op3 no_gpu_here: not timed: not run: no GPU"
     assert "Legend" not in stream.getvalue() and "Legend" in (tmp_path / PYTEST_LOG).read_text()
     assert (read_table(tmp_path / "timing.csv")["library"] == "reference").any()
+
+
+@pytest.mark.end_to_end
+def test_without_options_the_cases_are_op3_and_every_available_library(tmp_path):
+    from bench.adapters import available_adapters
+
+    done = _pytest(tmp_path, "--co", "-q", "-k", "test_fk and not test_fk_batch and not tree")
+    assert done.returncode == 0, done.stdout[-2000:]
+    cases = {line.rsplit("[", 1)[1].rstrip("]") for line in done.stdout.splitlines() if "::test_fk[" in line}
+    assert cases == {f"op3-{library}" for library in available_adapters()}
