@@ -13,7 +13,7 @@ def test_a_short_leg_gets_a_report_with_position_only_rows(tmp_path):
     (no KeyError), and it names the robot's rows as position only."""
     from robots import resolve_robot
 
-    spec = resolve_robot(write(tmp_path, "pointfoot", biped(THREE)))
+    spec = resolve_robot(write(tmp_path, "short_leg_biped", biped(THREE)))
     out = tmp_path / "out"
     out.mkdir()
     run_lecture(out, (spec.name,), quick=True, adapters=("reference",))
