@@ -174,6 +174,7 @@ def test_mink_says_which_fix_it_applied_on_romeo():
     assert "boundmass=1e-12" in adapter.compiler_text()
 
 
+@pytest.mark.end_to_end
 def test_no_leak_report_after_the_last_line(tmp_path):
     """The Robotics Toolbox and pytorch-kinematics in one process: the last line is the program's, not
     nanobind's 'leaked ...' report at interpreter exit."""
