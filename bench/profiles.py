@@ -52,6 +52,9 @@ class Profile:
     tracking_track_budget_s: float = 2.0  # summed latency after which a track stops (and says so)
     tracking_all_methods: bool = False  # every IK method of each library (else its first, the reference's three)
     tracking_runs_file: str = "tracking_runs.csv"
+    # the plain lecture reference (adapter "reference") solves the first K targets of each IK workload,
+    # a sample labelled as such (its per-target correctness is the question, not its speed); 0: all
+    ik_reference_sample: int = 0
 
     def ik_sizes(self) -> dict[str, int]:
         """Targets per IK workload: reachable, near_singular (each of its families), unreachable."""
@@ -68,7 +71,7 @@ def load_profiles(path: Path = PROFILES_FILE) -> dict[str, Profile]:
     with path.open("rb") as f:
         table = tomllib.load(f)
     names = {f.name for f in fields(Profile)} - {"name"}
-    required = {f.name for f in fields(Profile) if f.default is f.default_factory} - {"name", "ik_runs_file"}
+    required = {f.name for f in fields(Profile) if f.default is f.default_factory} - {"name"}
     profiles = {}
     for name, entry in table.items():
         unknown, missing = set(entry) - names, required - set(entry)

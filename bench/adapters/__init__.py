@@ -80,12 +80,19 @@ def open_adapter(name: str, spec, *, floating_base: bool = False, **options) -> 
     """
     if name not in ADAPTERS:
         make_adapter(name, spec)  # raises the ValueError that names the known adapters
-    try:
-        if floating_base:
-            from .wholebody import open_wholebody
+    if floating_base:
+        from .wholebody import open_wholebody
 
-            return open_wholebody(name, spec, **options)
-        return make_adapter(name, spec, **options), ""
+        return open_from(lambda: open_wholebody(name, spec, **options))
+    return open_from(lambda: make_adapter(name, spec, **options))
+
+
+def open_from(factory) -> tuple[Adapter | None, str]:
+    """(factory(), "") or (None, why not), with open_adapter's reasons: for callers that hold a
+    factory (the IK protocol rebuilds an adapter after a hung call)."""
+    try:
+        opened = factory()
+        return opened if isinstance(opened, tuple) else (opened, "")
     except AdapterUnavailable as exc:
         return None, str(exc)
     except Exception as exc:  # noqa: BLE001 - a library that cannot load this robot is a row, not a crash
@@ -121,5 +128,6 @@ def available_adapters() -> list[str]:
 
 __all__ = [
     "ADAPTERS", "Adapter", "AdapterUnavailable", "Capabilities", "IKOutcome", "IKSettings",
-    "NotSupported", "available_adapters", "known_issues", "make_adapter", "open_adapter", "unavailable_adapters",
+    "NotSupported", "available_adapters", "known_issues", "make_adapter", "open_adapter", "open_from",
+    "unavailable_adapters",
 ]
