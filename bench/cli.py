@@ -5,7 +5,7 @@
     python -m bench report [--out results]
     python -m bench conformance | timing | ik | lecture | fast_targets  [same options]   (one step)
     python -m bench list                 the robots, libraries, steps and profiles
-    python -m bench run --shard K/N ...  this machine's share of the run's cells (bench/shard.py)
+    python -m bench run --shard K/N ...  this machine's share of the run's cells (bench/runs/shard.py)
     python -m bench compare [OLD] [NEW]  two results folders (OLD: the committed results)
     python -m bench merge A B ... --out C   runs or shards into one results folder
 
@@ -57,8 +57,8 @@ def _positive_float(text: str) -> float:
 
 
 def _shard_arg(text: str):
-    """argparse type of --shard: "K/N" → bench.shard.Shard (1 ≤ K ≤ N)."""
-    from .shard import parse_shard
+    """argparse type of --shard: "K/N" → bench.runs.shard.Shard (1 ≤ K ≤ N)."""
+    from .runs.shard import parse_shard
 
     try:
         return parse_shard(text)
@@ -105,7 +105,7 @@ def _parser() -> argparse.ArgumentParser:
     common.add_argument("--resume", action="store_true",
                         help="ik: reuse the finished groups of an interrupted run in the same --out")
     common.add_argument("--shard", type=_shard_arg, metavar="K/N", help="run shard K of N of the run's cells (merge the N "
-                        "folders with `merge`; bench/shard.py)")
+                        "folders with `merge`; bench/runs/shard.py)")
     sub = parser.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="the robots, libraries, steps and profiles the suite knows")
     sub.add_parser("run", parents=[common], help="every step: " + ", ".join(s.name for s in STEPS))
@@ -116,7 +116,7 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _add_compare_merge(sub) -> None:
-    from .compare import DEFAULT_FACTOR
+    from .runs.compare import DEFAULT_FACTOR
 
     compare = sub.add_parser("compare", help="compare two results folders (OLD default: results/ at git HEAD)")
     compare.add_argument("folders", nargs="*", type=Path, metavar="[OLD] NEW",
@@ -134,11 +134,11 @@ def _add_compare_merge(sub) -> None:
 
 def _compare_or_merge(args) -> int:
     if args.command == "compare":
-        from .compare import main_compare
+        from .runs.compare import main_compare
 
         return main_compare(args.folders, rev=args.rev, factor=args.factor, out=args.out,
                             fail_on_regression=args.fail_on_regression)
-    from .merge import main_merge
+    from .runs.merge import main_merge
 
     return main_merge(args.folders, args.out)
 

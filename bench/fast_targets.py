@@ -19,14 +19,14 @@ than its legs (a whole humanoid) has no needed/reached rows: it is informational
 Other rows (plain metrics) are informational: compile times, the write bandwidth, bytes per
 configuration, success rates of the peers, the Toolbox's variants.
 
-Measurement (bench/timing/paired.py, the garbage collector off):
+Measurement (bench/measure/paired.py, the garbage collector off):
   * N = FastSizes.configs random configurations and as many reachable sole targets
     (alternating feet), at the run's seed; the peers' single solves on a sample of
     FastSizes.peer_targets of those targets.
   * A fast path and its peer alternate, round after round, nothing else between them
     (`interleaved`); the median round is reported. Single-target latencies alternate
     per target (`alternating_calls`).
-  * One thread everywhere: no numba parallelism, torch.set_num_threads(1) (bench/threads.py).
+  * One thread everywhere: no numba parallelism, torch.set_num_threads(1) (bench/measure/threads.py).
   * Batched outputs go into preallocated arrays (like Pinocchio's Data). Writing every
     link's pose costs L × 12 doubles per configuration; beside those rows the step
     measures this machine's write bandwidth (numpy filling a buffer of the same size),
@@ -36,7 +36,7 @@ Measurement (bench/timing/paired.py, the garbage collector off):
     pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED); chain.forward_kinematics(th) of
     pytorch-kinematics on one float64 batch tensor (frame_indices for the soles); PlaCo's
     and the Robotics Toolbox's IK through their adapters' ik(), one target per call,
-    judged by the suite's independent check (bench.ik_protocol.judge) at the LM's tolerance.
+    judged by the suite's independent check (bench.steps.ik.protocol.judge) at the LM's tolerance.
   * numba's first-call compile times are measured in a fresh process (compiled once per
     process, never inside a timing).
 """
@@ -57,8 +57,8 @@ from reference_impl.ik_limits import FallbackLimits, InteriorLimits
 
 from .adapters.base import IKSettings
 from .results import STATUS_OK, summary_frame, summary_row
-from .threads import single_thread
-from .timing.paired import alternating_calls, interleaved
+from .measure.threads import single_thread
+from .measure.paired import alternating_calls, interleaved
 
 TARGETS_FILE = Path(__file__).with_name("fast_targets.toml")
 NUMBA = "reference_fast_numba"
@@ -602,8 +602,8 @@ def _lm_results(case: RobotCase, target: Target):
 def peer_solves(case: RobotCase, peer: str, method: str | None):
     """(success (n,), seconds (n,), note) of the peer's ik() with method (None: its first
     ik_methods) on case.sample from the nominal posture, one call per target, judged by
-    bench.ik_protocol.judge at LM_TOL (stored per robot)."""
-    from .ik_protocol import ToleranceProfile, judge as independent_check
+    bench.steps.ik.protocol.judge at LM_TOL (stored per robot)."""
+    from .steps.ik.protocol import ToleranceProfile, judge as independent_check
 
     def solve():
         adapter = case.adapter(peer)

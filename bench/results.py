@@ -8,7 +8,7 @@ Python, git commit, seed, profile, library versions, command line).
 
 Every table is written with a last column `machine` (MACHINE_COLUMN): the
 machine that produced the row, from the metadata, so that rows of several
-machines keep their origin when runs or shards are merged (bench/merge.py).
+machines keep their origin when runs or shards are merged (bench/runs/merge.py).
 
 Writes are atomic: the text goes to a temporary file in `<out>/.tmp/` (same
 file system) and is moved over the target with os.replace, so an

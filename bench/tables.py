@@ -109,11 +109,11 @@ RUNS_COLUMNS = (
     "time_limit", "success", "failure_kind", "failure", "returned", "library_success",
     "flag_correct", "position_error", "rotation_error", "limit_violation", "time_s",
     "charged_time_s", "iterations", "measure", "batch_size", "message", "settings_used", "target_kind",
-)  # fmt: skip  (bench/ik_protocol.py RUN_COLUMNS; a test keeps them equal)
+)  # fmt: skip  (bench/steps/ik/protocol.py RUN_COLUMNS; a test keeps them equal)
 RUNS_TEXT = ("library", "library_version", "robot", "method", "workload", "start_policy", "profile", "frame",
              "failure_kind", "failure", "message", "settings_used", "target_kind")
 RUNS_GROUP = ("library", "robot", "method", "workload", "start_policy", "profile", "seed", "workload_size",
-              "time_limit")  # one IK group (bench/ik_protocol.py GROUP_KEY)
+              "time_limit")  # one IK group (bench/steps/ik/protocol.py GROUP_KEY)
 CONFORMANCE_COLUMNS = ("library_a", "library_b", "robot", "quantity", "statistic", "value", "unit", "n_configs",
                        "n_frames", "note", "version_a", "version_b")
 NEWTON_VS_LM_STEPS = (

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from bench.conformance import COLUMNS as CONFORMANCE_COLUMNS
+from bench.steps.conformance.pairs import COLUMNS as CONFORMANCE_COLUMNS
 from bench.results import run_metadata, summary_frame, summary_row, write_summary, write_table
 
 SEED = 7

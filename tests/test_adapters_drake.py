@@ -4,7 +4,7 @@ Conformance: FK of every link, every link's Jacobian, total mass and COM against
 reference adapter on op3 and the textbook biped, at 1e-12 (both compute in float64 from the
 URDF's numbers). IK: targets from the reference FK of configurations inside 40 % of the
 joint ranges, started from the nominal posture, judged by the protocol's independent check
-(bench.ik_protocol.judge) at the loose profile, since the tolerance does not reach the
+(bench.steps.ik.protocol.judge) at the loose profile, since the tolerance does not reach the
 solvers (their own defaults decide): the cost formulation's flag says "converged", not
 "reached", and the orientation constraint (a trace bound, known_issues.toml) lets SNOPT
 report success with rotation errors above the strict profile's 1e-9 rad (one test pins
@@ -22,7 +22,7 @@ import numpy as np
 import pytest
 
 from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, make_adapter, open_adapter
-from bench.ik_protocol import TOLERANCE_PROFILES, judge
+from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from robots import get_robot_spec
 
 ROBOTS = ("op3", "textbook_biped")

@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 
 from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, make_adapter, open_adapter
-from bench.ik_protocol import TOLERANCE_PROFILES, judge
+from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from robots import get_robot_spec
 
 ROBOTS = ("op3", "textbook_biped")

@@ -5,7 +5,7 @@ FK of every link, every Jacobian, mass and COM against the reference are in
 tests/test_adapters.py (PEERS) and tests/test_crosscheck.py (1e-12: all three compute in
 float64 from the URDF's own numbers, measured ≤ 8e-16 on OP3 and the textbook biped). IK: a
 1-2 cm step from the nominal posture, judged by the IK protocol's independent check
-(bench.ik_protocol.judge) at the strict profile (1e-9 m / 1e-9 rad): mink's rotation
+(bench.steps.ik.protocol.judge) at the strict profile (1e-9 m / 1e-9 rad): mink's rotation
 error reads 0 below 2e-10 rad (its SO3.log threshold), so 1e-10 is out of its reach.
 Position-only settings are tested on a 3-joint leg written below (hip pitch, knee,
 ankle pitch per leg), at 1e-6 m (pytorch-kinematics' float32 offsets stay ~1e-9 m).
@@ -21,7 +21,7 @@ import pytest
 
 from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, make_adapter
 from bench.adapters._common import pose_error
-from bench.ik_protocol import TOLERANCE_PROFILES, judge
+from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from reference_impl import load_robot
 from robots import get_robot_spec
 

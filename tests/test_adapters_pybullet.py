@@ -5,7 +5,7 @@ its C++ prints.
 FK and Jacobian: the adapter composes the double-precision COM pose with the local inertial
 frame, so 1e-12 holds (measured ≤ 1e-15 on OP3 and the textbook biped); getLinkState's own
 link-frame items are float32 (measured up to 3e-8 m, 3e-7 in rotation entries), which is what
-test_link_frame_items_are_float32 checks. IK: judged by bench.ik_protocol.judge at the default
+test_link_frame_items_are_float32 checks. IK: judged by bench.steps.ik.protocol.judge at the default
 profile (1e-5 m / 1e-5 rad).
 """
 
@@ -17,7 +17,7 @@ import pytest
 from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, make_adapter
 from bench.adapters._common import pose_error, reference_joint_limits
 from bench.adapters.pybullet_adapter import rotation_to_quaternion
-from bench.ik_protocol import TOLERANCE_PROFILES, judge
+from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from reference_impl import load_robot
 from robots import get_robot_spec
 

@@ -3,7 +3,7 @@ IK judged by the reference FK, the tolerance mapping, errors and its C++ prints.
 
 FK: KDL computes in float64 from the URDF's numbers: 1e-12 (measured ≤ 4.4e-16 on OP3 and
 the textbook biped). The bindings expose no Jacobian (NotSupported). IK: targets from the
-reference FK at random configurations inside the limits, judged by bench.ik_protocol.judge
+reference FK at random configurations inside the limits, judged by bench.steps.ik.protocol.judge
 at the default profile (1e-5 m / 1e-5 rad), the profile the protocol runs by default.
 """
 
@@ -17,7 +17,7 @@ import pytest
 from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, make_adapter
 from bench.adapters._common import pose_error, reference_joint_limits
 from bench.adapters.trac_ik_adapter import DUMMY_ROOT, library_epsilon
-from bench.ik_protocol import TOLERANCE_PROFILES, judge
+from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from reference_impl import load_robot
 from robots import get_robot_spec
 

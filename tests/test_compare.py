@@ -6,7 +6,7 @@ import pytest
 from results_folders import conformance_rows, ik_rows, timing_rows, write_folder
 
 from bench.cli import main
-from bench.compare import (FASTER, LOST, MORE_VIOLATIONS, ONLY_NEW, ONLY_OLD, SLOWER, UNCHANGED, WORSE, compare,
+from bench.runs.compare import (FASTER, LOST, MORE_VIOLATIONS, ONLY_NEW, ONLY_OLD, SLOWER, UNCHANGED, WORSE, compare,
                            committed_results, main_compare, regressions)
 from bench.results import MACHINE_COLUMN, read_table, validate_summary
 

@@ -1,4 +1,4 @@
-"""bench.conformance.run_conformance on a tiny sample: schema, pairs, small values, honest NaN cells."""
+"""bench.steps.conformance.pairs.run_conformance on a tiny sample: schema, pairs, small values, honest NaN cells."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import pytest
 
 from bench.adapters import ADAPTERS, make_adapter
 from bench.adapters.reference import ReferenceAdapter
-from bench.conformance import COLUMNS, QUANTITIES, STATISTICS, run_conformance
+from bench.steps.conformance.pairs import COLUMNS, QUANTITIES, STATISTICS, run_conformance
 from reference_impl import load_robot
 from robots import get_robot_spec
 

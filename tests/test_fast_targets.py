@@ -1,5 +1,5 @@
 """The fast-target step: its thresholds table, how a target is judged, the rows it writes per
-robot and library, and its markdown (bench/fast_targets.py, bench/timing/paired.py).
+robot and library, and its markdown (bench/fast_targets.py, bench/measure/paired.py).
 
 Tiny sizes only: correctness of the rows, never the timings' values."""
 
@@ -14,7 +14,7 @@ from bench.adapters import ADAPTERS, AdapterUnavailable
 from bench.adapters.base import Adapter, IKOutcome
 from bench.results import read_table, validate_summary
 from bench.robot_models import reference_robot
-from bench.timing.paired import alternating_calls, interleaved, paired
+from bench.measure.paired import alternating_calls, interleaved, paired
 from reference_impl.ik_limits import FallbackLimits
 
 TINY = ft.FastSizes(configs=24, repeats=1, peer_targets=4, check_configs=6, unreachable=10)

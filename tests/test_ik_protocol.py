@@ -12,7 +12,7 @@ from fake_adapters import (BatchOracleAdapter, BatchRaisingAdapter, BatchShortAd
                            SleeperAdapter, SlowAdapter)
 
 from bench.adapters.base import AdapterUnavailable
-from bench.ik_protocol import (FAILURE_KINDS, RUN_COLUMNS, TOLERANCE_PROFILES, IKProtocolSettings, judge,
+from bench.steps.ik.protocol import (FAILURE_KINDS, RUN_COLUMNS, TOLERANCE_PROFILES, IKProtocolSettings, judge,
                                run_ik_protocol, shifted_geometric_mean, summarize_runs)
 from bench.results import SUMMARY_COLUMNS, validate_summary
 from bench.workloads import reference_robot
@@ -256,7 +256,7 @@ def test_summary_schema_and_metrics(tiny_reachable):
 
 def test_summary_is_the_same_after_a_csv_round_trip(tiny_reachable, tmp_path):
     """ik_runs.csv read back (as --resume does) summarises exactly like the rows in memory."""
-    from bench.ik_protocol import RUN_TEXT_COLUMNS
+    from bench.steps.ik.protocol import RUN_TEXT_COLUMNS
     from bench.results import read_table, write_table
 
     runs, status = run([FakeAdapter, RaisingAdapter, NaNAdapter], [tiny_reachable])

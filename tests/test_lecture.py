@@ -1,4 +1,4 @@
-"""The lecture's experiments (bench/lecture): the slide's numbers and the claims of its figures.
+"""The lecture's experiments (bench/steps/lecture): the slide's numbers and the claims of its figures.
 
 Fast: reference implementation only (peers are exercised by the lecture step itself),
 short sweeps, outputs under tmp_path. No timing assertions.
@@ -10,11 +10,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from bench.lecture import jacobian_speeds as speeds
-from bench.lecture import newton_vs_lm, report_section, run_lecture
-from bench.lecture import singular_postures as singular
-from bench.lecture._common import make_leg
-from bench.lecture.slides import lecture_figures
+from bench.steps.lecture import jacobian_speeds as speeds
+from bench.steps.lecture import newton_vs_lm, report_section, run_lecture
+from bench.steps.lecture import singular_postures as singular
+from bench.steps.lecture._common import make_leg
+from bench.steps.lecture.slides import lecture_figures
 from reference_impl.geometry import line_residual
 from robots import get_robot_spec, resolve_robot
 

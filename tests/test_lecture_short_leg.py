@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pytest
 
-from bench.lecture import report_section, run_lecture
+from bench.steps.lecture import report_section, run_lecture
 from urdf_builder import THREE, biped, write
 
 

@@ -112,7 +112,7 @@ def test_a_library_that_cannot_load_is_a_row_in_every_step(broken_registered, tm
 
 def test_conformance_throwing_on_configurations_is_a_failed_cell(monkeypatch):
     """A library that raises on the configurations: its cells say 'failed: ...', the others compute."""
-    from bench.conformance import run_conformance
+    from bench.steps.conformance.pairs import run_conformance
     from bench.workloads import WorkloadSpec, generate
 
     reference, _ = open_adapter("reference", "op3")
@@ -182,7 +182,7 @@ def test_no_leak_report_after_the_last_line(tmp_path):
     pytest.importorskip("pytorch_kinematics")
     import subprocess
 
-    script = ("from bench.conformance import run_conformance\n"
+    script = ("from bench.steps.conformance.pairs import run_conformance\n"
               "from bench.workloads import WorkloadSpec, generate\n"
               "Q = generate(WorkloadSpec('random_configs', 'op3', 2, 1)).q\n"
               "run_conformance('op3', ['roboticstoolbox', 'pytorch_kinematics_cpu'], Q, ['l_leg_end'])\n"

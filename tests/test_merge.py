@@ -18,11 +18,11 @@ from bench.profiles import PROFILES
 from bench.runs.context import RUNS_FLOAT_FORMAT, RunContext
 from bench.steps.conformance import run_step as step_conformance
 from bench.steps.ik import run_step as step_ik
-from bench.compare import UNCHANGED, compare
-from bench.ik_protocol import RUN_TEXT_COLUMNS, IKProtocolSettings, run_ik_protocol, summarize_runs
-from bench.merge import MergeError, load_part, main_merge, merge
+from bench.runs.compare import UNCHANGED, compare
+from bench.steps.ik.protocol import RUN_TEXT_COLUMNS, IKProtocolSettings, run_ik_protocol, summarize_runs
+from bench.runs.merge import MergeError, load_part, main_merge, merge
 from bench.results import MACHINE_COLUMN, read_metadata, read_table, write_summary, write_table
-from bench.shard import Shard
+from bench.runs.shard import Shard
 from bench.workloads import START_POLICIES
 from robots import get_robot_spec
 

@@ -61,7 +61,7 @@ def test_the_wheel_holds_every_subpackage_and_data_file(installed):
     missing = [n for n in tracked if n not in names]
     assert not missing, f"tracked files of the packages missing from the wheel: {missing}"
     packages = {str(Path(n).parent) for n in tracked if n.endswith("/__init__.py")}
-    assert {"bench/adapters", "bench/lecture", "bench/timing", "reference_impl/fast"} <= packages
+    assert {"bench/adapters", "bench/steps/lecture", "bench/timing", "reference_impl/fast"} <= packages
 
 
 @pytest.mark.end_to_end

@@ -19,8 +19,8 @@ from bench.cli import main
 from bench.profiles import PROFILES
 from bench.runs.context import RunContext
 from bench.runs.runner import Step, run_steps
-from bench.conformance import run_conformance
-from bench.ik_protocol import IKProtocolSettings, run_ik_protocol, summarize_runs
+from bench.steps.conformance.pairs import run_conformance
+from bench.steps.ik.protocol import IKProtocolSettings, run_ik_protocol, summarize_runs
 from bench.results import read_table, run_metadata, write_summary, write_table
 from bench.measure.timing_results import timing_frame
 from robots import get_robot_spec
@@ -128,10 +128,10 @@ def test_cli_report_command(results_dir, capsys):
 # -- synthetic results: two robots (one with 3-joint legs), five libraries --------------------
 
 from bench.report import plots  # noqa: E402
-from bench.ik_protocol import RUN_COLUMNS  # noqa: E402
+from bench.steps.ik.protocol import RUN_COLUMNS  # noqa: E402
 from bench.report.data import load_results  # noqa: E402
 from bench.report.cells import COLUMNS, summary_table  # noqa: E402
-from bench.ik_protocol import RUN_TEXT_COLUMNS  # noqa: E402
+from bench.steps.ik.protocol import RUN_TEXT_COLUMNS  # noqa: E402
 from bench.results import SUMMARY_COLUMNS, summary_row  # noqa: E402
 
 ROBOTS = {"walker6": 6, "leg3": 3}  # robot -> joints per leg (leg3: position-only IK)
@@ -210,7 +210,7 @@ def _runs(robot: str) -> list[dict]:
 def write_synthetic(out, libraries=None):
     """A results folder with the schema's writers: ROBOTS × LIBRARIES, plus a not-installed and a failing
     library in every table."""
-    from bench.ik_protocol import IKProtocolSettings
+    from bench.steps.ik.protocol import IKProtocolSettings
     import pandas as pd
 
     meta = run_metadata(seed=1, profile="quick", step="test") | {

@@ -16,10 +16,10 @@ from bench.cli import main
 from bench.profiles import PROFILES
 from bench.runs.context import RunContext
 from bench.steps.timing import run_step as step_timing
-from bench.conformance import run_conformance
-from bench.ik_protocol import IKProtocolSettings, run_ik_protocol
+from bench.steps.conformance.pairs import run_conformance
+from bench.steps.ik.protocol import IKProtocolSettings, run_ik_protocol
 from bench.results import read_metadata, read_table, validate_summary
-from bench.shard import FLAG, Shard, parse_shard
+from bench.runs.shard import FLAG, Shard, parse_shard
 from bench.timing.config import TimingConfig
 from bench.workloads import START_POLICIES, TARGET_FAMILIES
 from robots import get_robot_spec
@@ -99,7 +99,7 @@ def test_whole_steps_run_in_exactly_one_shard(count):
 
 def test_assignment_does_not_depend_on_python_hash_seed():
     """The assignment is the same in processes with different PYTHONHASHSEED (no salted hash)."""
-    code = ("from bench.shard import Shard; from bench.workloads import TARGET_FAMILIES as F, START_POLICIES as S;"
+    code = ("from bench.runs.shard import Shard; from bench.workloads import TARGET_FAMILIES as F, START_POLICIES as S;"
             "keep = Shard(2, 3).ik_groups('op3', ['a', 'b', 'c'], F, S, ['default']);"
             "print([keep({'library': l, 'robot': 'op3', 'method': 'm', 'workload': w, 'start_policy': s,"
             " 'profile': 'default'}) for l in 'abc' for w in F for s in S],"

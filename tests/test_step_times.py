@@ -9,7 +9,7 @@ import bench.runs.runner as runner
 from bench.profiles import PROFILES
 from bench.runs.context import RunContext
 from bench.runs.runner import RUN_META, Step, run_steps
-from bench.shard import Shard
+from bench.runs.shard import Shard
 
 
 def _slow(ctx):

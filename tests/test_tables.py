@@ -18,8 +18,8 @@ RESULTS = Path(__file__).resolve().parents[1] / "results"
 
 def test_registry_matches_the_writers_constants():
     """The columns the registry declares are those the steps write (no second spelling drifts)."""
-    from bench.conformance import COLUMNS
-    from bench.ik_protocol import GROUP_KEY, RUN_COLUMNS, RUN_TEXT_COLUMNS
+    from bench.steps.conformance.pairs import COLUMNS
+    from bench.steps.ik.protocol import GROUP_KEY, RUN_COLUMNS, RUN_TEXT_COLUMNS
 
     runs = tables.TABLES["ik_runs.csv"]
     assert runs.columns == RUN_COLUMNS and runs.text_columns == RUN_TEXT_COLUMNS

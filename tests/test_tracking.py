@@ -51,7 +51,7 @@ def test_closed_form_tracks_the_foot_lift_to_1e_9(op3):
 def test_warm_start_takes_fewer_iterations_than_a_cold_start(op3, library):
     """A two-tick track from the middle of the walk: tick 0 starts cold (the nominal posture),
     tick 1 from tick 0's answer; the library's own iteration count must drop."""
-    from bench.ik_protocol import TOLERANCE_PROFILES
+    from bench.steps.ik.protocol import TOLERANCE_PROFILES
 
     adapter, why = open_adapter(library, op3)
     if adapter is None:
@@ -150,7 +150,7 @@ def test_table_columns_and_metrics(op3):
 
 
 def test_compare_flags_p99_latency_and_error_regressions(tmp_path, op3):
-    from bench.compare import compare
+    from bench.runs.compare import compare
     from bench.results import summary_frame, write_summary
 
     adapter, _ = open_adapter("reference", op3)
@@ -170,7 +170,7 @@ def test_compare_flags_p99_latency_and_error_regressions(tmp_path, op3):
 
 
 def test_tracking_cells_are_robot_by_library_under_shards():
-    from bench.shard import ROW_KEYS, Shard
+    from bench.runs.shard import ROW_KEYS, Shard
 
     libraries = ("reference", "pinocchio", "pink", "mink", "placo")
     shares = [Shard(k, 2).libraries("op3", libraries) for k in (1, 2)]

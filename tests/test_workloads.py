@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from bench.lecture._common import make_leg
+from bench.steps.lecture._common import make_leg
 from bench.workloads import (ALIGNED_AXES, FAMILIES, SIDES, SINGULAR_FAMILIES, START_POLICIES, TARGET_FAMILIES,
                              UNREACHABLE_FACTOR, WorkloadSpec, collinear_configurations,
                              family_distance, frame_pose, generate, nominal_configuration,

@@ -34,8 +34,8 @@ STEP_SECTIONS = (
 )
 # Sections of modules that take the folder only (function(out_dir) -> markdown); an import error is a bug.
 EXTRA_SECTIONS = (
-    "bench.scaling:report_section",
-    "bench.lecture:report_section",
+    "bench.report.scaling:report_section",
+    "bench.steps.lecture:report_section",
     "bench.fast_targets:report_section",
 )
 MULTI_START_FILE = Path(__file__).with_name("multi_start.toml")

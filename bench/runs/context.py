@@ -26,7 +26,7 @@ class RunContext:
     libraries: tuple[str, ...]
     seed: int
     resume: bool = False
-    shard: object = None  # bench.shard.Shard: this machine's share of the cells; None = all
+    shard: object = None  # bench.runs.shard.Shard: this machine's share of the cells; None = all
     frames: tuple[str, ...] = ()  # fast_targets: links judged with the soles (--frames)
     progress_stream: object = field(default_factory=lambda: sys.stderr, repr=False)
 

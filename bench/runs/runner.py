@@ -31,7 +31,7 @@ STEPS = (
     Step("conformance", "bench.steps.conformance:run_step", "every library against every other (conformance.csv)"),
     Step("timing", "bench.steps.timing:run_step", "pytest-benchmark FK/Jacobian/IK/batch timings (timing.csv)"),
     Step("ik", "bench.steps.ik:run_step", "IK protocol over the workloads (ik_runs.csv, ik_summary.csv)"),
-    Step("lecture", "bench.lecture:run_step", "the lecture's experiments and figures"),
+    Step("lecture", "bench.steps.lecture:run_step", "the lecture's experiments and figures"),
     Step("fast_targets", "bench.fast_targets:run_step", "fast-path targets side by side (fast_targets.csv)"),
     Step("tracking", "bench.steps.tracking:run_step", "IK in the control loop (tracking_runs.csv, tracking_summary.csv)"),
     Step("wholebody", "bench.steps.wholebody:run_step", "whole-body IK on a floating base (wholebody_runs.csv, wholebody_summary.csv)"),
@@ -39,7 +39,7 @@ STEPS = (
 )
 
 
-RUN_META = "run.meta.json"  # the run's step times and statuses (bench/merge.py keeps one per shard)
+RUN_META = "run.meta.json"  # the run's step times and statuses (bench/runs/merge.py keeps one per shard)
 
 
 def resolve_step(step: Step):

@@ -18,7 +18,7 @@ PYTEST_LOG = "timing_pytest.log"
 def run_step(ctx: RunContext) -> list[Path]:
     """pytest-benchmark over bench/timing in a subprocess → timing.csv (+ the raw JSON)."""
     from ..results import atomic_write_text, write_summary
-    from ..threads import THREADS
+    from ..measure.threads import THREADS
     from ..timing.config import ENV_VAR, TimingConfig
     from ..measure.timing_results import load_timing, machine_info, timing_frame
 

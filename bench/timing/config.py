@@ -15,7 +15,7 @@ Keys (all optional):
     seed         workload seed                          (default: 0)
     status_file  where to write the outcome of every case (JSON list), so that
                  skipped and failed cases become rows of timing.csv
-    cells        [robot, library] pairs to time (a shard's share, bench/shard.py)
+    cells        [robot, library] pairs to time (a shard's share, bench/runs/shard.py)
                                                         (default: null, every robot × library)
 """
 

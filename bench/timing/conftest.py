@@ -19,7 +19,7 @@ runs `iterations = ceil(min_round_s / t)` calls (many for sub-µs calls), and
 `rounds = clamp(budget_s / round time, min_rounds, max_rounds)`; then
 benchmark.pedantic (the calibration calls were the warm-up). GC is disabled by the CLI's
 --benchmark-disable-gc. pytest-benchmark reports per-call statistics. torch runs
-on one thread, as every other library here (bench/threads.py).
+on one thread, as every other library here (bench/measure/threads.py).
 """
 
 from __future__ import annotations
@@ -32,11 +32,11 @@ from functools import lru_cache
 import numpy as np
 import pytest
 
-from bench.threads import use_single_thread
+from bench.measure.threads import use_single_thread
 from bench.timing.config import TimingConfig
 
 CONFIG = TimingConfig()  # replaced in pytest_configure (the step's $BENCH_TIMING_CONFIG, or the options)
-use_single_thread()  # every library on one core, torch included (bench/threads.py)
+use_single_thread()  # every library on one core, torch included (bench/measure/threads.py)
 _OUTCOMES: list[dict] = []
 
 

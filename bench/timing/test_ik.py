@@ -9,7 +9,7 @@ from bench.timing.conftest import case_info, get_adapter, ik_problem
 
 def test_ik(timed, benchmark, robot, library, method):
     from bench.adapters import IKSettings
-    from bench.ik_protocol import TOLERANCE_PROFILES, target_kind
+    from bench.steps.ik.protocol import TOLERANCE_PROFILES, target_kind
 
     adapter = get_adapter(robot, library)
     if method == "-":

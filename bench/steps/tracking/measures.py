@@ -25,7 +25,7 @@ THRESHOLDS = tomllib.loads(Path(__file__).with_name("tracking.toml").read_text(e
 
 
 def loose_tolerance():
-    from ...ik_protocol import TOLERANCE_PROFILES
+    from ..ik.protocol import TOLERANCE_PROFILES
 
     return TOLERANCE_PROFILES[THRESHOLDS["lost_profile"]]
 

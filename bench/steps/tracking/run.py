@@ -5,7 +5,7 @@
 Writes tracking_runs.csv (one row per tick; .csv.gz in the full profile) and tracking_summary.csv
 (long schema, bench/results.py), both with the run's metadata. Libraries are opened with
 bench.adapters.open_adapter; one that cannot load, has no such mode, or raises mid-trajectory gets
-rows saying so and the step goes on. One thread (bench/threads.py single_thread).
+rows saying so and the step goes on. One thread (bench/measure/threads.py single_thread).
 """
 from __future__ import annotations
 
@@ -28,7 +28,7 @@ MAX_ITER = 100  # converge: IKSettings.max_iter (the IK protocol's)
 def groups(adapter, spec, profile):
     """(mode, method, setting, solve) of every run of one library on one robot, and status rows' texts
     [(mode, setting, why)] for the modes it cannot run."""
-    from ...ik_protocol import TOLERANCE_PROFILES
+    from ..ik.protocol import TOLERANCE_PROFILES
     from ...robot_models import closed_form_unavailable
 
     dt = 1.0 / profile.tracking_rate_hz
@@ -106,7 +106,7 @@ def run_step(ctx) -> list[Path]:
     from ...profiles import PROFILES
     from ...results import adapter_library_version, summary_frame, write_summary, write_table
     from ...runs.context import RUNS_FLOAT_FORMAT
-    from ...threads import THREADS, single_thread
+    from ...measure.threads import THREADS, single_thread
 
     profile = ctx.profile
     frames, rows = [], []

@@ -14,7 +14,7 @@ START_POLICY = "previous_tick"
 RUN_COLUMNS = ("library", "library_version", "robot", "method", "mode", "setting", "trajectory", "tick", "t",
                "latency_s", "iterations", "position_error_m", "rotation_error_rad", "lost", "blip",
                "joint_step_rad", "joint_speed_over_limit", "joint_limit_violation", "branch_jump", "status")
-RUN_KEY = ("library", "robot", "method", "setting", "trajectory", "tick")  # one row (bench/shard.py ROW_KEYS)
+RUN_KEY = ("library", "robot", "method", "setting", "trajectory", "tick")  # one row (bench/runs/shard.py ROW_KEYS)
 RUN_TEXT_COLUMNS = ("library", "library_version", "robot", "method", "mode", "setting", "trajectory", "status")
 ROTATION_METRICS = ("rotation_error_median", "rotation_error_p99", "rotation_error_max")
 

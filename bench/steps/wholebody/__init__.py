@@ -52,7 +52,7 @@ def make_workloads(spec, profile, seed: int):
 
 def run_step(ctx: RunContext) -> list[Path]:
     """Every robot × library of the run (this shard's) → the tables, the figure.
-    (No bench.threads.single_thread: none of these libraries uses torch, and it would import it.)"""
+    (No bench.measure.threads.single_thread: none of these libraries uses torch, and it would import it.)"""
     import pandas as pd
 
     from ...results import adapter_library_version, summary_frame, write_summary, write_table

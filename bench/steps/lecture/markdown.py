@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..results import read_table
+from ...results import read_table
 from .jacobian_speeds import SAGITTAL_COLUMNS as SAGITTAL
 
 TEXT_COLUMNS = ("robot", "side", "posture", "pitch_deg", "targets", "approach", "kind", "library", "method",
@@ -21,7 +21,7 @@ def _read(out_dir: Path, name: str) -> pd.DataFrame | None:
 
 
 def _md(frame: pd.DataFrame, floatfmt: str = ".3g") -> str:
-    from ..report.markdown import markdown_table
+    from ...report.markdown import markdown_table
 
     return markdown_table(frame, index=False, floatfmt=floatfmt)
 
@@ -223,7 +223,7 @@ def report_section(out_dir: Path) -> str:
     """Markdown for REPORT.md: the three lecture experiments, tables from the CSVs, PNGs linked."""
     out_dir = Path(out_dir)
     parts = ["## The lecture's experiments", "",
-             "Each lecture claim with a number or a figure, recomputed (bench/lecture).", ""]
+             "Each lecture claim with a number or a figure, recomputed (bench/steps/lecture).", ""]
     parts += _position_only(out_dir)
     parts += [jacobian_section(out_dir), singularity_section(out_dir), sweep_section(out_dir)]
     return "\n".join(parts).rstrip() + "\n"

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .results import read_metadata, read_table, summary_frame, summary_row
+from ..results import read_metadata, read_table, summary_frame, summary_row
 
 # operation of timing.csv -> (what it computes, which joints count)
 OPERATIONS = {
@@ -70,7 +70,7 @@ def build(out_dir: Path) -> tuple[pd.DataFrame, dict] | None:
 def plot(table: pd.DataFrame) -> bytes | None:
     """Time per configuration against joints, one panel per operation whose joint count differs
     across the robots, a line per library (None when no operation's does)."""
-    from .report.plots import figure_png, plt
+    from .plots import figure_png, plt
 
     # only the operations whose joint counts differ across the robots have a slope to show
     varied = [op for op in OPERATIONS if table[table["operation"] == op]["setting"].astype(int).nunique() > 1]
@@ -103,7 +103,7 @@ def plot(table: pd.DataFrame) -> bytes | None:
 
 def write(out_dir: Path) -> list[Path]:
     """scaling.csv (+ metadata) and scaling.png into out_dir, from its timing.csv; the paths written."""
-    from .results import atomic_write_bytes, write_summary
+    from ..results import atomic_write_bytes, write_summary
 
     built = build(out_dir)
     if built is None:

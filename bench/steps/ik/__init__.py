@@ -5,9 +5,9 @@ from __future__ import annotations
 import shutil
 from pathlib import Path
 
-from ..measure.progress import ProgressLine
-from ..profiles import PROFILES
-from ..runs.context import RUNS_FLOAT_FORMAT, RunContext
+from ...measure.progress import ProgressLine
+from ...profiles import PROFILES
+from ...runs.context import RUNS_FLOAT_FORMAT, RunContext
 
 SAMPLED_LIBRARY = "reference"  # the plain lecture reference: the profile's ik_reference_sample targets
 
@@ -31,11 +31,11 @@ def run_step(ctx: RunContext) -> list[Path]:
     workload (its rows' workload_size says so; the metadata's ik_reference_sample too)."""
     import pandas as pd
 
-    from ..adapters import make_adapter
-    from ..ik_protocol import RUN_COLUMNS, IKProtocolSettings, group_id, run_ik_protocol, summarize_runs
-    from ..results import adapter_library_version, summary_row, write_summary, write_table
-    from ..threads import THREADS, single_thread
-    from ..workloads import START_POLICIES, TARGET_FAMILIES, FamilyNotApplicable, WorkloadSpec, generate
+    from ...adapters import make_adapter
+    from .protocol import RUN_COLUMNS, IKProtocolSettings, group_id, run_ik_protocol, summarize_runs
+    from ...results import adapter_library_version, summary_row, write_summary, write_table
+    from ...measure.threads import THREADS, single_thread
+    from ...workloads import START_POLICIES, TARGET_FAMILIES, FamilyNotApplicable, WorkloadSpec, generate
 
     profile = ctx.profile
     settings = IKProtocolSettings(profiles=profile.ik_tolerance_profiles, time_limit=profile.ik_time_limit)
@@ -48,7 +48,7 @@ def run_step(ctx: RunContext) -> list[Path]:
                     RUNS_FLOAT_FORMAT)
 
     finished, status_rows = [], []
-    with single_thread():  # torch too: every library on one core (bench/threads.py)
+    with single_thread():  # torch too: every library on one core (bench/measure/threads.py)
         for robot in ctx.robots:
             workloads = []
             for family in TARGET_FAMILIES:
@@ -100,8 +100,8 @@ def _previous_runs(runs_csv: Path, checkpoints: Path, ctx: RunContext):
     """Rows to resume from: the last complete ik_runs file, then the checkpoints (later wins)."""
     import pandas as pd
 
-    from ..ik_protocol import RUN_TEXT_COLUMNS
-    from ..results import read_table
+    from .protocol import RUN_TEXT_COLUMNS
+    from ...results import read_table
 
     sources = ([runs_csv] if runs_csv.is_file() else []) + sorted(checkpoints.glob("*.csv"))
     if not sources:

@@ -2,7 +2,7 @@
 
 The slide: right leg at hip pitch −30°, knee 60°, ankle pitch −30°; lifting the
 foot vertically at 0.1 m/s needs joint speeds of about −0.33, 0.67, −0.33 rad/s
-(a robot's data may hold the slide's figures: bench.lecture.slides). At the
+(a robot's data may hold the slide's figures: bench.steps.lecture.slides). At the
 straight leg (0°, 0°, 0°) the slide shows NaN and MATLAB's "matrix is singular
 to working precision". Here both postures, on every robot of the run whose leg
 has a hip pitch and a knee (the ankle pitch where it has one; the other joints
@@ -154,7 +154,7 @@ def ik_step_rows(leg: Leg, posture_name: str, adapters: Sequence[tuple[str, obje
 
 def slide_rows(leg: Leg) -> list[dict]:
     """The slide's joint speeds at the bent posture, for a robot whose data holds them
-    (bench.lecture.slides: foot_lift_speeds), as a row beside the computed ones."""
+    (bench.steps.lecture.slides: foot_lift_speeds), as a row beside the computed ones."""
     speeds = lecture_figures(leg.spec).get("foot_lift_speeds")
     if speeds is None:
         return []

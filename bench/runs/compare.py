@@ -1,6 +1,6 @@
 """`python -m bench compare [OLD] [NEW]`: what changed between two results folders.
 
-    from bench.compare import compare
+    from bench.runs.compare import compare
     table = compare(Path("old"), Path("new"), factor=1.1)
 
 One row per case and compared quantity. Cases: timing (robot, library, operation, batch
@@ -37,10 +37,10 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .report.markdown import markdown_table
-from .results import (MACHINE_COLUMN, STATUS_OK, SUMMARY_COLUMNS, UNITS, machine_of, read_metadata, run_metadata,
+from ..report.markdown import markdown_table
+from ..results import (MACHINE_COLUMN, STATUS_OK, SUMMARY_COLUMNS, UNITS, machine_of, read_metadata, run_metadata,
                       summary_frame, with_machine, write_summary)
-from .tables import TABLES
+from ..tables import TABLES
 
 DEFAULT_FACTOR = 1.1
 THRESHOLDS = tomllib.loads(Path(__file__).with_name("compare_thresholds.toml").read_text(encoding="utf-8"))
@@ -300,7 +300,7 @@ def to_markdown(table: pd.DataFrame, old_label: str, new_label: str, factor: flo
     counts = table["verdict"].value_counts()
     lines = ["# Comparison of two benchmark runs", "", f"old: `{old_label}`  ", f"new: `{new_label}`", "",
              f"A time or deviation changes beyond the ratio {factor:g} and the cases' own spread; a rate beyond "
-             f"{THRESHOLDS['rate_standard_errors']:g} standard errors (bench/compare.py). "
+             f"{THRESHOLDS['rate_standard_errors']:g} standard errors (bench/runs/compare.py). "
              + ", ".join(f"{n} {v}" for v, n in counts.items()) + ".", ""]
     if len(diff):
         lines += ["## Where the runs differ", "", markdown_table(diff, index=False), ""]
@@ -369,7 +369,7 @@ def _arrow(old, new) -> str:
 
 def committed_results(into: Path, rev: str = "HEAD") -> Path:
     """results/ as git revision rev holds it, extracted under into (the default OLD)."""
-    from .runs.context import PROJECT_ROOT
+    from .context import PROJECT_ROOT
 
     done = subprocess.run(["git", "-C", str(PROJECT_ROOT), "archive", "--format=tar", rev, "results"],
                           capture_output=True)
@@ -381,7 +381,7 @@ def committed_results(into: Path, rev: str = "HEAD") -> Path:
 
 
 def write_comparison(table: pd.DataFrame, markdown: str, out: Path, meta: dict) -> list[Path]:
-    from .results import atomic_write_text
+    from ..results import atomic_write_text
 
     out = Path(out)
     return [atomic_write_text(out / "compare.md", markdown + "\n"), write_summary(to_long(table), out / "compare.csv",

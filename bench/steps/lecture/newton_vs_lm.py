@@ -13,7 +13,7 @@ by the reference forward kinematics.
 Setup (right leg, else the left where the right is not bent; world = base link): start at the nominal posture
 (spec.nominal_posture, knees bent); the targets are the start foot pose moved
 along a straightening direction by 0 … D, height/orientation otherwise held:
-  * a robot whose data holds the lecture's sweep (bench.lecture.slides, the
+  * a robot whose data holds the lecture's sweep (bench.steps.lecture.slides, the
     textbook biped: forward, 0 … 0.4 m in 5 mm steps, 81 targets) uses it;
   * any other robot stretches its own leg: u = (a − h)/|a − h| at the nominal
     posture, h the hip-pitch joint origin, a the ankle (ankle-pitch origin, or the
@@ -36,7 +36,7 @@ import pandas as pd
 from reference_impl import ik
 from reference_impl.rotation import rotation_angle
 
-from ..ik_protocol import IKProtocolSettings
+from ..ik.protocol import IKProtocolSettings
 from ._common import PITCH_ROLES, Leg, exception_text, make_leg, open_ik_adapters
 from .slides import lecture_figures
 
@@ -179,7 +179,7 @@ def analytic_sweep(sweep: Sweep) -> list[dict]:
     closed form's structure gets one row saying why (bench.robot_models)."""
     from reference_impl.analytic import leg_ik
 
-    from ..robot_models import ClosedFormNotApplicable, closed_form_leg
+    from ...robot_models import ClosedFormNotApplicable, closed_form_leg
 
     leg, rows = sweep.leg, []
     try:

@@ -32,7 +32,7 @@ import pandas as pd
 
 from reference_impl import singularity
 
-from ..workloads import collinear_axes, random_configurations
+from ...workloads import collinear_axes, random_configurations
 from ._common import Leg, make_leg, median_time_us
 
 # short key -> the family's name in reference_impl.singularity (its classifier's words)

@@ -1,6 +1,6 @@
 """Conformance: every library against every other on the same configurations.
 
-    from bench.conformance import run_conformance
+    from bench.steps.conformance.pairs import run_conformance
     table = run_conformance(spec, ["reference", "pinocchio", "placo"], Q, frames, jacobian_frames=soles)
 
 One long ("tidy") table, one row per (pair, quantity, statistic); see COLUMNS.
@@ -21,8 +21,8 @@ from itertools import combinations
 import numpy as np
 import pandas as pd
 
-from .adapters import Adapter, NotSupported, open_adapter
-from .adapters._common import as_batch, frame_list, reference_joint_names, rotation_angles
+from ...adapters import Adapter, NotSupported, open_adapter
+from ...adapters._common import as_batch, frame_list, reference_joint_names, rotation_angles
 
 COLUMNS = ["library_a", "library_b", "robot", "quantity", "statistic", "value", "unit", "n_configs",
            "n_frames", "note", "version_a", "version_b"]
@@ -116,7 +116,7 @@ def run_conformance(spec, adapters: Sequence, Q, frames: Sequence[str],
     jacobian_frames : frames whose Jacobians are compared per (configuration, frame)
         (default: frames; the benchmark compares every link's pose and the soles' Jacobians).
     keep_pair : keep_pair(name_a, name_b) → whether this run compares the pair (a shard's
-        share, bench/shard.py); None compares every pair. Only the adapters of kept pairs are
+        share, bench/runs/shard.py); None compares every pair. Only the adapters of kept pairs are
         made and evaluated.
 
     Returns

@@ -1,6 +1,6 @@
 """The lecture's experiments, reproduced on every robot of the run where they apply.
 
-    from bench.lecture import run_lecture, report_section
+    from bench.steps.lecture import run_lecture, report_section
     frames = run_lecture(Path("results"), ("textbook_biped", "op3"), quick=False)  # CSVs + PNGs
     markdown = report_section(Path("results"))            # the REPORT.md section
 
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from ..results import atomic_write_bytes
+from ...results import atomic_write_bytes
 from ._common import write_csv
 from .markdown import report_section
 

@@ -22,7 +22,7 @@ every cell exactly once. A library's own status rows (not installed, no IK) belo
 robot × library cell.
 
 ROW_KEYS names the columns that identify the rows of one cell in each split table: two inputs
-of a merge that share a key overlap (bench/merge.py refuses them).
+of a merge that share a key overlap (bench/runs/merge.py refuses them).
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ ROW_KEYS = {
     "conformance.csv": ("library_a", "library_b", "robot", "quantity", "statistic"),
     "wholebody_summary.csv": _CASE,  # cells robot × library (bench.steps.wholebody)
     "wholebody_runs.csv": ("library", "robot", "method", "workload", "index"),
-    # ik_runs: bench.ik_protocol.GROUP_KEY, one IK group (see ik_runs_key)
+    # ik_runs: bench.steps.ik.protocol.GROUP_KEY, one IK group (see ik_runs_key)
     "tracking_summary.csv": _CASE,
     # one tick of a track (bench/steps/tracking/tables.py RUN_KEY)
     "tracking_runs.csv": ("library", "robot", "method", "setting", "trajectory", "tick"),
@@ -55,7 +55,7 @@ ROW_KEYS = {
 
 
 def ik_runs_key() -> tuple[str, ...]:
-    from .ik_protocol import GROUP_KEY
+    from ..steps.ik.protocol import GROUP_KEY
 
     return GROUP_KEY
 
@@ -89,7 +89,7 @@ class Shard:
 
     def ik_groups(self, robot: str, libraries: Sequence[str], families: Sequence[str],
                   policies: Sequence[str], profiles: Sequence[str]) -> Callable[[dict], bool]:
-        """keep(keys) for bench.ik_protocol.run_ik_protocol: keys of a group (library, robot,
+        """keep(keys) for bench.steps.ik.protocol.run_ik_protocol: keys of a group (library, robot,
         method, workload, start_policy, profile) → whether this shard solves it; keys of a
         library only (library, robot) → whether this shard records the library's status rows."""
         siblings = [(w, s, p) for w in families for s in policies for p in profiles]

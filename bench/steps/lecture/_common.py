@@ -26,9 +26,9 @@ from reference_impl.singularity import STRAIGHT_KNEE, applicable_families, leg_p
 from robots import RobotSpec, get_robot_spec
 from robots.spec import ROLES
 
-from ..adapters import IKSettings
-from ..results import run_metadata, write_table
-from ..workloads import nominal_configuration, world_axis
+from ...adapters import IKSettings
+from ...results import run_metadata, write_table
+from ...workloads import nominal_configuration, world_axis
 
 PITCH_ROLES = ("hip_pitch", "knee", "ank_pitch")  # the sagittal joints of the lecture's figures
 
@@ -182,7 +182,7 @@ def joint_columns(prefix: str = "dq_") -> list[str]:
 # -- peers ----------------------------------------------------------------------------
 def open_adapters(names: Sequence[str], robot_name: str) -> list[tuple[str, object | None, str]]:
     """[(name, adapter or None, "" or why it cannot run)] for each name (bench.adapters.open_adapter)."""
-    from ..adapters import open_adapter
+    from ...adapters import open_adapter
 
     return [(name, *open_adapter(name, robot_name)) for name in names]
 

@@ -1,6 +1,6 @@
-"""`python -m bench merge A B ... --out C`: runs or shards (bench/shard.py) into one results folder.
+"""`python -m bench merge A B ... --out C`: runs or shards (bench/runs/shard.py) into one results folder.
 
-    from bench.merge import merge
+    from bench.runs.merge import merge
     written = merge([Path("shard1"), Path("shard2")], Path("merged"))
 
 Tables of the split steps are concatenated (every row keeps its `machine`); the IK
@@ -11,7 +11,7 @@ from the one input that holds it; then the report step rebuilds REPORT.md and it
 
 Refused, with the files and the difference named (MergeError): inputs of different
 profiles or seeds, a table whose columns, settings or shard split differ between inputs,
-and overlapping cells (the same row key, bench/shard.py ROW_KEYS, in two inputs).
+and overlapping cells (the same row key, bench/runs/shard.py ROW_KEYS, in two inputs).
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from .results import (MACHINE_COLUMN, atomic_write_text, machine_of, read_with_machine, validate_summary,
+from ..results import (MACHINE_COLUMN, atomic_write_text, machine_of, read_with_machine, validate_summary,
                       write_summary, write_table)
 from .shard import DERIVED_TABLES, PER_SHARD_FILES, ROW_KEYS, ik_runs_key
 
@@ -66,7 +66,7 @@ def table_names(folder: Path) -> list[str]:
 def text_columns(name: str, header) -> list[str] | None:
     """Columns read as text: the long schema's by default (None), the per-solve table's, conformance's."""
     if name in RUNS:
-        from .ik_protocol import RUN_TEXT_COLUMNS
+        from ..steps.ik.protocol import RUN_TEXT_COLUMNS
 
         return list(RUN_TEXT_COLUMNS)
     if name == CONFORMANCE:
@@ -208,7 +208,7 @@ def _rank(column: pd.Series, order: list[str]) -> pd.Series:
 
 def merge_runs(parts: list[Part], robots, libraries) -> pd.DataFrame:
     """Per-solve rows of every input in the single run's order (robot, library, method, workload, ...)."""
-    from .workloads import START_POLICIES, TARGET_FAMILIES
+    from ..workloads import START_POLICIES, TARGET_FAMILIES
 
     runs = pd.concat([p.frame for p in parts], ignore_index=True)
     profiles = _order(parts[0].meta.get("ik_settings", {}).get("profiles", ()))
@@ -220,11 +220,11 @@ def merge_runs(parts: list[Part], robots, libraries) -> pd.DataFrame:
 
 
 def merge_summary(runs: pd.DataFrame, summaries: list[Part], meta: dict) -> pd.DataFrame:
-    """ik_summary recomputed from the merged runs (bench.ik_protocol.summarize_runs), each row
+    """ik_summary recomputed from the merged runs (bench.steps.ik.protocol.summarize_runs), each row
     with the machine of its solves; the inputs' status rows (no start policy: a library that did
     not run, a workload family that does not apply, abandoned calls still running) carried over,
     the same fact from several inputs once, the abandoned calls summed."""
-    from .ik_protocol import IKProtocolSettings, summarize_runs
+    from ..steps.ik.protocol import IKProtocolSettings, summarize_runs
 
     known = {f.name for f in fields(IKProtocolSettings)}
     given = {k: v for k, v in (meta.get("ik_settings") or {}).items() if k in known}
@@ -299,7 +299,7 @@ def merge(folders, out: Path) -> list[Path]:
         if name == SUMMARY:
             continue  # after the runs
         if name in RUNS:
-            from .runs.context import RUNS_FLOAT_FORMAT
+            from .context import RUNS_FLOAT_FORMAT
 
             runs = merge_runs(copies, robots, libraries)
             written.append(write_table(runs, out / name, meta, RUNS_FLOAT_FORMAT))
@@ -361,9 +361,9 @@ def copy_other_files(folders: list[Path], out: Path) -> list[Path]:
 
 def rebuild_report(out: Path, robots, libraries, parts: list[Part]) -> list[Path]:
     """The CLI's report step on the merged folder."""
-    from .profiles import PROFILES
-    from .runs.context import DEFAULT_SEED, RunContext
-    from .runs.runner import STEPS, resolve_step
+    from ..profiles import PROFILES
+    from .context import DEFAULT_SEED, RunContext
+    from .runner import STEPS, resolve_step
 
     run = next((p.meta for p in parts if p.meta.get("seed") is not None), {})
     function = resolve_step(next(s for s in STEPS if s.name == "report"))

@@ -49,10 +49,10 @@ from reference_impl.rotation import rotation_angle
 
 from robots import get_robot_spec
 
-from .adapters import open_from
-from .adapters.base import IKSettings
-from .results import STATUS_OK, adapter_library_version, summary_frame, summary_row
-from .workloads import Workload, reference_robot, start_configurations
+from ...adapters import open_from
+from ...adapters.base import IKSettings
+from ...results import STATUS_OK, adapter_library_version, summary_frame, summary_row
+from ...workloads import Workload, reference_robot, start_configurations
 
 
 @dataclass(frozen=True)
@@ -381,7 +381,7 @@ def run_ik_protocol(
     libraries that could not run). previous: rows of an earlier run to resume
     from (complete groups with the same GROUP_KEY are reused, not solved
     again); on_group_done(rows of the group) is called after each newly solved
-    group (checkpoints). keep: this run's share of the cells (a shard, bench/shard.py):
+    group (checkpoints). keep: this run's share of the cells (a shard, bench/runs/shard.py):
     keep(group keys) says whether a group is solved here, keep({"library", "robot"})
     whether the library's status rows are recorded here; None keeps everything.
     """

@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from ..runs.context import RunContext
+from ...runs.context import RunContext
 
 def run_step(ctx: RunContext) -> list[Path]:
     """Every library against every other on random configurations: the poses of every link,
     the soles' Jacobians, mass and COM → conformance.csv."""
     import pandas as pd
 
-    from ..conformance import COLUMNS, run_conformance
-    from ..results import write_table
-    from ..robot_models import reference_robot
-    from ..workloads import WorkloadSpec, generate
+    from .pairs import COLUMNS, run_conformance
+    from ...results import write_table
+    from ...robot_models import reference_robot
+    from ...workloads import WorkloadSpec, generate
 
     if len(ctx.libraries) < 2:
         print(f"[conformance] compares libraries pairwise: it needs two or more, got {list(ctx.libraries)}; "
