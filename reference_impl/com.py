@@ -22,7 +22,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from .floating_base import BASE_DOF
 from .rotation import hat
 
 
@@ -65,14 +64,15 @@ def com_jacobian(body) -> np.ndarray:
     if total <= 0.0:
         raise ValueError(f"robot '{robot.name}' has no mass: COM Jacobian undefined")
     c = moment[0] / total
-    J = np.zeros((3, BASE_DOF + robot.dof))
+    J = np.zeros((3, body.dof))  # the base's six columns, then the joints'
+    base_columns = body.dof - robot.dof
     J[:, :3] = np.eye(3)
     J[:, 3:6] = -hat(c - body.p)
     for j, link in enumerate(robot.links):
         if not link.is_movable or mass[j] == 0.0:
             continue
         a = link.R @ link.a
-        column = BASE_DOF + robot.joint_index(link.joint_name)
+        column = base_columns + robot.joint_index(link.joint_name)
         if link.joint_type == "prismatic":
             J[:, column] = a * mass[j] / total
         else:

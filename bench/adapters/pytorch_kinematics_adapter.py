@@ -69,6 +69,18 @@ from .base import Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettin
 LIBRARY_REFINE_STEPS = 10  # PseudoInverseIK's default num_limit_refinement_iterations
 
 
+def set_torch_threads(threads: int) -> int | None:
+    """torch's intra-op thread count set to `threads`; the previous count, None without torch
+    (bench.measure.threads: every library on one core while measuring)."""
+    try:
+        import torch
+    except ImportError:
+        return None
+    before = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    return before
+
+
 class PytorchKinematicsAdapter(Adapter):
     name = "pytorch_kinematics_cpu"
     library = "pytorch_kinematics"

@@ -10,29 +10,22 @@ from __future__ import annotations
 
 import contextlib
 
+from ..adapters.pytorch_kinematics_adapter import set_torch_threads
+
 THREADS = 1
 
 
 @contextlib.contextmanager
 def single_thread():
     """torch on one thread for the duration (if torch is installed); yields its previous count."""
-    try:
-        import torch
-    except ImportError:
-        yield None
-        return
-    before = torch.get_num_threads()
-    torch.set_num_threads(THREADS)
+    before = set_torch_threads(THREADS)
     try:
         yield before
     finally:
-        torch.set_num_threads(before)
+        if before is not None:
+            set_torch_threads(before)
 
 
 def use_single_thread() -> None:
     """torch on one thread from now on (if installed), for a process that only measures."""
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(THREADS)
+    set_torch_threads(THREADS)

@@ -180,7 +180,7 @@ def _metric(frame: pd.DataFrame, metric: str) -> float:
     return float(row["value"].iloc[0]) if len(row) else float("nan")
 
 
-def _rank(success: float, median: float) -> tuple[float, float]:
+def rank_key(success: float, median: float) -> tuple[float, float]:
     """Sort key: higher success first, then lower median time (NaN last)."""
     return -np.nan_to_num(success, nan=-1.0), np.nan_to_num(median, nan=np.inf)
 
@@ -217,14 +217,14 @@ def ik_cells(results: Results, robot: str, library: str, choice: IKChoice, multi
         return [why(text)] * 6
     scores = {method: (_metric(group, "success_rate"), _metric(group, "time_median"))
               for method, group in reach.groupby("method", sort=False)}
-    method = min(scores, key=lambda m: _rank(*scores[m]))
+    method = min(scores, key=lambda m: rank_key(*scores[m]))
     success, median = scores[method]
     cells = [cell(method), cell(fmt_pct(success), success), cell(fmt_us(median), median)]
     own = chosen[chosen["method"] == method]
     near = {workload: (_metric(group, "success_rate"), _metric(group, "time_median"))
             for workload, group in own[is_near_singular(own["workload"])].groupby("workload", sort=False)}
     if near:  # the hardest family: lowest success, then slowest
-        family = max(near, key=lambda w: _rank(*near[w]))
+        family = max(near, key=lambda w: rank_key(*near[w]))
         near_success, near_median = near[family]
         label = family.removeprefix(NEAR_SINGULAR).strip("_") or family
         cells += [cell(f"{fmt_pct(near_success)} ({label})", near_success), cell(fmt_us(near_median), near_median)]
@@ -335,6 +335,6 @@ def skipped_groups(rows: dict[str, list[Cell]], columns) -> list[str]:
                                               for j, c in enumerate(columns) if c.group == g)]
 
 
-def _drop_groups(rows: dict[str, list[Cell]], columns, skipped) -> tuple[dict[str, list[Cell]], tuple]:
+def drop_groups(rows: dict[str, list[Cell]], columns, skipped) -> tuple[dict[str, list[Cell]], tuple]:
     keep = [j for j, c in enumerate(columns) if c.group not in skipped]
     return {k: [v[j] for j in keep] for k, v in rows.items()}, tuple(columns[j] for j in keep)

@@ -10,7 +10,7 @@ import numpy as np
 import pandas as pd
 
 from ..results import STATUS_OK
-from .cells import MULTI_START_LABEL, Cell, _rank, ik_choice, ik_rows, largest_batch
+from .cells import MULTI_START_LABEL, Cell, rank_key, ik_choice, ik_rows, largest_batch
 from .data import Results, conformance_baseline, fmt_pct, fmt_sci, fmt_us
 
 
@@ -93,7 +93,7 @@ def _reliable_text(rows: dict[str, list[Cell]], multi: bool) -> str:
     for label, cells in rows.items():
         if label.endswith(MULTI_START_LABEL) != multi or len(cells) < 3 or cells[1].value is None:
             continue
-        ranked.append((_rank(cells[1].value, cells[2].value if cells[2].value is not None else np.nan),
+        ranked.append((rank_key(cells[1].value, cells[2].value if cells[2].value is not None else np.nan),
                        label.removesuffix(MULTI_START_LABEL), cells))
     if not ranked:
         return "no method of this kind ran" if multi else "no method ran"

@@ -5,7 +5,7 @@ for them), each with libraries as rows and at most 8 columns, and one legend lin
 
 from __future__ import annotations
 
-from .cells import (ACCURACY_SPEED, IK, LEGEND, _drop_groups, compact_table, accuracy_speed_rows, ik_choice,
+from .cells import (ACCURACY_SPEED, IK, LEGEND, drop_groups, compact_table, accuracy_speed_rows, ik_choice,
                     ik_rows, largest_batch, skipped_groups)
 from .data import MISSING, Results, conformance_baseline, position_only, robot_line
 from .sentences import robot_sentences
@@ -36,7 +36,7 @@ def summary_markdown(results: Results, robot: str, heading: str = "###", title: 
                                    ("IK (each library's best method)", ik_rows(results, robot), IK)):
         gone = skipped_groups(rows, columns)
         skipped += gone
-        rows, shown = _drop_groups(rows, columns, gone)
+        rows, shown = drop_groups(rows, columns, gone)
         if not shown:
             continue
         lines += [f"{caption}:", "", compact_table(rows, shown).markdown()]

@@ -1,0 +1,141 @@
+"""The layout's rules (docs/architecture.md), checked on the source: no import cycle between the
+suite's modules, no private name imported across modules, the peer libraries imported only in
+bench/adapters/, and reference_impl importing nothing of the benchmark."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+PACKAGES = ("bench", "reference_impl", "robots")
+PEER_MODULES = ("pinocchio", "placo", "pytorch_kinematics", "torch", "pink", "mink", "mujoco",
+                "roboticstoolbox", "spatialmath", "trac_ik", "pydrake", "pybullet", "klampt", "daqp", "qpsolvers")
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def source_modules() -> dict[str, Path]:
+    return {module_name(p): p for package in PACKAGES for p in (ROOT / package).rglob("*.py")
+            if "__pycache__" not in p.parts}
+
+
+MODULES = source_modules()
+
+
+def imports_of(name: str, path: Path) -> list[tuple[str, tuple[str, ...], int]]:
+    """(imported module, names taken from it, line) for every import statement of the file, at
+    any depth (an import inside a function closes a cycle as surely as one at the top)."""
+    package = name if path.name == "__init__.py" else name.rpartition(".")[0]
+    found = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.Import):
+            found += [(alias.name, (), node.lineno) for alias in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                target = ".".join(base + ([node.module] if node.module else []))
+            else:
+                target = node.module or ""
+            names = tuple(alias.name for alias in node.names)
+            found.append((target, names, node.lineno))
+            # `from package import module` imports the module
+            found += [(f"{target}.{n}", (), node.lineno) for n in names if f"{target}.{n}" in MODULES]
+    return found
+
+
+def suite_target(target: str) -> str | None:
+    """The suite module an import names (the longest known prefix), None for a third-party one."""
+    while target and target not in MODULES:
+        target = target.rpartition(".")[0]
+    return target or None
+
+
+def graph() -> dict[str, set[str]]:
+    edges = {}
+    for name, path in MODULES.items():
+        targets = {suite_target(t) for t, _, _ in imports_of(name, path)}
+        # a package's __init__ is imported with every submodule: only its own imports are edges
+        edges[name] = {t for t in targets if t and t != name and not name.startswith(t + ".")}
+    return edges
+
+
+def find_cycles(edges: dict[str, set[str]]) -> list[list[str]]:
+    """Every back edge of a depth-first walk, as the cycle it closes."""
+    state, cycles = {}, []
+
+    def visit(node, stack):
+        state[node] = "open"
+        for nxt in sorted(edges.get(node, ())):
+            if state.get(nxt) == "open":
+                cycles.append(stack[stack.index(nxt):] + [nxt])
+            elif nxt not in state:
+                visit(nxt, stack + [nxt])
+        state[node] = "done"
+
+    for node in sorted(edges):
+        if node not in state:
+            visit(node, [node])
+    return cycles
+
+
+def test_no_import_cycle():
+    cycles = find_cycles(graph())
+    assert not cycles, "import cycles: " + "; ".join(" -> ".join(c) for c in cycles[:5])
+
+
+def private_imports(name: str, path: Path) -> list[str]:
+    """The imports of a module that take a private name, or a private module of another package."""
+    offenders = []
+    for target, names, line in imports_of(name, path):
+        module = suite_target(target)
+        if module is None or module == name:
+            continue
+        private = [n for n in names if n.startswith("_") and not n.startswith("__")]
+        hidden = [p for p in target.split(".") if p.startswith("_") and not p.startswith("__")]
+        owner = target.rpartition("._")[0]  # a private module serves its own package only
+        outside = hidden and name != owner and not name.startswith(owner + ".")
+        if private or outside:
+            offenders.append(f"{path.relative_to(ROOT)}:{line} imports {', '.join(private) or target}")
+    return offenders
+
+
+def test_no_private_name_imported_across_modules():
+    offenders = [o for name, path in MODULES.items() for o in private_imports(name, path)]
+    assert not offenders, "\n".join(offenders)
+
+
+@pytest.mark.parametrize("package", ["bench", "robots", "reference_impl"])
+def test_peer_libraries_are_imported_only_by_their_adapters(package):
+    offenders = []
+    for name, path in MODULES.items():
+        if not name.startswith(package + ".") and name != package or name.startswith("bench.adapters"):
+            continue
+        for target, _, line in imports_of(name, path):
+            if target.split(".")[0] in PEER_MODULES:
+                offenders.append(f"{path.relative_to(ROOT)}:{line} imports {target}")
+    assert not offenders, "\n".join(offenders)
+
+
+def test_reference_impl_imports_nothing_of_the_benchmark():
+    offenders = [f"{path.relative_to(ROOT)}:{line} imports {target}"
+                 for name, path in MODULES.items() if name.startswith("reference_impl")
+                 for target, _, line in imports_of(name, path) if target.split(".")[0] in ("bench", "robots")]
+    assert not offenders, "\n".join(offenders)
+
+
+def test_the_checkers_can_fail(tmp_path, monkeypatch):
+    """A made-up cycle is found, and so is a made-up private import."""
+    assert find_cycles({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}}) == [["a", "b", "c", "a"]]
+    assert find_cycles({"a": {"b"}, "b": set()}) == []
+    module = ROOT / "bench" / "runs" / "made_up.py"  # never written: imports_of reads only the text
+    monkeypatch.setattr(Path, "read_text", lambda self, encoding=None: (
+        "from ..report.cells import _private_helper\nfrom ..adapters._common import as_pose\n"
+        "from .context import RunContext\n"))
+    found = private_imports("bench.runs.made_up", module)
+    assert len(found) == 2 and "_private_helper" in found[0] and "bench.adapters._common" in found[1]
