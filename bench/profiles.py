@@ -30,6 +30,7 @@ class Profile:
     timing_max_rounds: int
     batch_sizes: tuple[int, ...]
     lecture_quick: bool  # the lecture experiments at their short sizes
+    lecture_time_limit: float  # s per Newton-vs-LM sweep target for a peer (one without an iteration cap)
     fast_configs: int  # fast_targets: N configurations and reachable targets
     fast_repeats: int  # fast_targets: rounds of each paired timing
     fast_peer_targets: int  # fast_targets: targets the slow peers' IK solves one by one

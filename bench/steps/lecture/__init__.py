@@ -31,20 +31,22 @@ REFERENCE_ADAPTER = "reference"  # the reference's own IK, always in the foot-li
 
 
 def run_lecture(out_dir: Path, robots: Sequence[str], quick: bool = False, *,
-                adapters: Sequence[str] = ()) -> dict[str, pd.DataFrame]:
+                adapters: Sequence[str] = (), time_limit: float | None = None) -> dict[str, pd.DataFrame]:
     """Run the three experiments on robots (names get_robot_spec resolves); write their CSVs
     (atomically, with metadata) and PNGs to out_dir.
 
     quick: 21 sweep targets instead of 81, 12 instead of 30 offsets per side of each
     singular family, fewer timing repeats. adapters: the libraries whose IK joins the
-    reference's (those that offer none are left out; () runs the reference only).
-    Returns {table name: DataFrame}.
+    reference's (those that offer none are left out; () runs the reference only). time_limit:
+    seconds per sweep target for a peer that cannot honour the 10-iteration cap (default
+    newton_vs_lm.PEER_TIME_LIMIT). Returns {table name: DataFrame}.
     """
     from . import jacobian_speeds, newton_vs_lm, plots, singular_postures
 
     out_dir = Path(out_dir)
     peers = tuple(name for name in adapters if name != REFERENCE_ADAPTER)
-    settings = {"quick": quick, "peers": list(peers), "robots": list(robots)}
+    time_limit = newton_vs_lm.PEER_TIME_LIMIT if time_limit is None else time_limit
+    settings = {"quick": quick, "peers": list(peers), "robots": list(robots), "peer_time_limit_s": time_limit}
     frames: dict[str, pd.DataFrame] = {}
 
     def save(name: str, frame: pd.DataFrame, png: bytes | None = None) -> None:
@@ -64,7 +66,7 @@ def run_lecture(out_dir: Path, robots: Sequence[str], quick: bool = False, *,
 
     n_targets = newton_vs_lm.default_targets(quick)
     for robot in robots:
-        sweep = newton_vs_lm.sweep_frame(robot, n_targets, peers)
+        sweep = newton_vs_lm.sweep_frame(robot, n_targets, peers, time_limit)
         save(f"newton_vs_lm_{robot}", sweep, plots.newton_vs_lm_figure(sweep))
     sweeps = [frames[f"newton_vs_lm_{robot}"] for robot in robots]
     save("newton_vs_lm_summary", newton_vs_lm.summarize(pd.concat(sweeps, ignore_index=True)))
@@ -76,6 +78,7 @@ def run_step(ctx) -> list[Path]:
     ctx.libraries that offer IK, at the profile's lecture sizes (the quick and full profiles
     run the lecture's own setup, 81 targets and the full measure sweeps: a figure is only a
     reproduction at the slide's resolution; smoke runs the short one). Returns the files written."""
-    frames = run_lecture(ctx.out, tuple(ctx.robots), quick=ctx.profile.lecture_quick, adapters=tuple(ctx.libraries))
+    frames = run_lecture(ctx.out, tuple(ctx.robots), quick=ctx.profile.lecture_quick, adapters=tuple(ctx.libraries),
+                         time_limit=ctx.profile.lecture_time_limit)
     pngs = [ctx.out / f"{name}.png" for name in frames]
     return [ctx.out / f"{name}.csv" for name in frames] + [p for p in pngs if p.is_file()]

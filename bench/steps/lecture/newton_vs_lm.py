@@ -45,6 +45,7 @@ QUICK_TARGETS = 21
 PAST_REACH = 0.5  # a robot's own sweep goes this fraction of (reach − start distance) beyond full reach
 NEEDED_ROLES = ("hip_pitch", "knee")
 SWEEP_SIDES = ("right", "left")  # the lecture's leg first
+PEER_TIME_LIMIT = 1.0  # s per target for a peer (the profile's lecture_time_limit in a run)
 MAX_ITER = 10  # iterations per target (warm start from the previous target's answer)
 NEWTON_STEP = 0.9  # η, Newton's step scale in the lecture's figure
 TOL = 1e-10  # the reference's ‖err‖ tolerance and the peers' position/rotation tolerances
@@ -200,10 +201,13 @@ def analytic_sweep(sweep: Sweep) -> list[dict]:
     return rows
 
 
-def adapter_sweep(sweep: Sweep, name: str, adapter, method: str, max_iter: int = MAX_ITER) -> list[dict]:
-    """A library's IK along the path, warm-started from its previous (last finite) answer."""
+def adapter_sweep(sweep: Sweep, name: str, adapter, method: str, max_iter: int = MAX_ITER,
+                  time_limit: float = PEER_TIME_LIMIT) -> list[dict]:
+    """A library's IK along the path, warm-started from its previous (last finite) answer.
+    time_limit bounds a library that cannot honour max_iter (TRAC-IK, Drake, PyBullet's loop):
+    the profile's lecture_time_limit."""
     leg, q_warm, rows = sweep.leg, sweep.q_start.copy(), []
-    settings = leg.ik_settings(position_tol=TOL, rotation_tol=TOL, max_iter=max_iter, time_limit=10.0)
+    settings = leg.ik_settings(position_tol=TOL, rotation_tol=TOL, max_iter=max_iter, time_limit=time_limit)
     warm, limited = "previous answer", adapter.capabilities.ik_joint_limits
     for i, target in enumerate(sweep.targets):
         try:
@@ -219,7 +223,8 @@ def adapter_sweep(sweep: Sweep, name: str, adapter, method: str, max_iter: int =
     return rows
 
 
-def sweep_frame(robot_name: str, n_targets: int, adapters: Sequence[str] = ()) -> pd.DataFrame:
+def sweep_frame(robot_name: str, n_targets: int, adapters: Sequence[str] = (),
+                time_limit: float = PEER_TIME_LIMIT) -> pd.DataFrame:
     """The newton_vs_lm_<robot> table: every method's angles and errors per target, on the right
     leg (the lecture's), or the left one where the sweep does not apply to the right; rows of step
     −1 for what does not run (the whole sweep on a leg it does not apply to, the reference's
@@ -241,7 +246,7 @@ def sweep_frame(robot_name: str, n_targets: int, adapters: Sequence[str] = ()) -
             rows.append(_not_run(leg, name, "", reason))
             continue
         for method in adapter.ik_methods:
-            rows += adapter_sweep(sweep, name, adapter, method)
+            rows += adapter_sweep(sweep, name, adapter, method, time_limit=time_limit)
     frame = pd.DataFrame(rows)
     reachable = _reachable(frame)
     frame["reachable"] = [bool(reachable.get(step, False)) for step in frame["step"]]
