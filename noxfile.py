@@ -15,9 +15,9 @@ nox.options.sessions = ["tests"]
 
 @nox.session
 def tests(session):
-    """The test suite (unit, cross-check, property and bad-input tests)."""
+    """The test suite (unit, cross-check, property and bad-input tests), on every core (pytest-xdist)."""
     session.install("-e", ".[test]")
-    session.run("python", "-m", "pytest", *session.posargs)
+    session.run("python", "-m", "pytest", "-n", "auto", *session.posargs)
 
 
 @nox.session
