@@ -18,7 +18,7 @@ import pytest
 
 from bench.adapters import (ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, available_adapters,
                             make_adapter, unavailable_adapters)
-from bench.adapters._common import JointMap, pose_error
+from bench.adapters.common import JointMap, pose_error
 from reference_impl import load_robot
 from robots import get_robot_spec
 

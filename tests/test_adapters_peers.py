@@ -20,7 +20,7 @@ import numpy as np
 import pytest
 
 from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, make_adapter
-from bench.adapters._common import pose_error
+from bench.adapters.common import pose_error
 from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from reference_impl import load_robot
 from robots import get_robot_spec
@@ -235,7 +235,7 @@ def test_toolbox_ilimit_is_max_iter(method):
 def test_ik_trace_tells_stalled_from_still_decreasing():
     """IKTrace's message: a flat error with a joint on its limit reads 'stalled ... at their limit',
     a shrinking one 'still decreasing', naming the error values."""
-    from bench.adapters._common import IKTrace
+    from bench.adapters.common import IKTrace
 
     lower, upper = np.array([-1.0, -1.0]), np.array([1.0, 1.0])
     stalled = IKTrace(["a", "b"], lower, upper)

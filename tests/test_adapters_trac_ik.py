@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, make_adapter
-from bench.adapters._common import pose_error, reference_joint_limits
+from bench.adapters.common import pose_error, reference_joint_limits
 from bench.adapters.trac_ik_adapter import DUMMY_ROOT, library_epsilon
 from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from reference_impl import load_robot

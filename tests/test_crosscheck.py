@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 from bench.adapters import AdapterUnavailable, make_adapter
-from bench.adapters._common import geometry_free_urdf
+from bench.adapters.common import geometry_free_urdf
 from reference_impl import load_robot
 from robots import get_robot_spec
 

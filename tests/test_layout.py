@@ -135,7 +135,7 @@ def test_the_checkers_can_fail(tmp_path, monkeypatch):
     assert find_cycles({"a": {"b"}, "b": set()}) == []
     module = ROOT / "bench" / "runs" / "made_up.py"  # never written: imports_of reads only the text
     monkeypatch.setattr(Path, "read_text", lambda self, encoding=None: (
-        "from ..report.cells import _private_helper\nfrom ..adapters._common import as_pose\n"
+        "from ..report.cells import _private_helper\nfrom ..adapters._quiet import captured_output\n"
         "from .context import RunContext\n"))
     found = private_imports("bench.runs.made_up", module)
-    assert len(found) == 2 and "_private_helper" in found[0] and "bench.adapters._common" in found[1]
+    assert len(found) == 2 and "_private_helper" in found[0] and "bench.adapters._quiet" in found[1]

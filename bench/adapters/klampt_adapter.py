@@ -54,7 +54,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._common import (JointMap, as_configuration, as_pose, check_method, frame_list, import_reason,
+from .common import (JointMap, as_configuration, as_pose, check_method, frame_list, import_reason,
                       reference_joint_names, require, tolerance_text, unknown_frame)
 from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
 

@@ -61,7 +61,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._common import (JointMap, as_batch, as_configuration, as_pose, as_poses, as_starts, check_method,
+from .common import (JointMap, as_batch, as_configuration, as_pose, as_poses, as_starts, check_method,
                       frame_list, import_reason, reference_joint_names, require, scatter_columns,
                       unknown_frame)
 from .base import Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings, NotSupported

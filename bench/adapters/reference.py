@@ -32,7 +32,7 @@ import numpy as np
 from reference_impl.analytic import leg_ik
 
 from ..robot_models import closed_form_leg, closed_form_unavailable
-from ._common import as_configuration, as_pose, check_method, frame_list, scatter_columns, unknown_frame
+from .common import as_configuration, as_pose, check_method, frame_list, scatter_columns, unknown_frame
 from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
 
 ITERATIVE_METHODS = ("newton", "lm", "dls")

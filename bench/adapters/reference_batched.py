@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ._common import as_batch, as_pose, as_poses, as_starts, check_method, frame_list, scatter_columns
+from .common import as_batch, as_pose, as_poses, as_starts, check_method, frame_list, scatter_columns
 from .base import Capabilities, IKOutcome, IKSettings, NotSupported
 from reference_impl.fast.analytic_batch import leg_ik_batch_full as leg_ik_batch
 

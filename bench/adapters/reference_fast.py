@@ -39,7 +39,7 @@ import numpy as np
 
 from reference_impl.ik_limits import FallbackLimits, InteriorLimits
 
-from ._common import as_batch, as_configuration, as_pose, frame_list, unknown_frame
+from .common import as_batch, as_configuration, as_pose, frame_list, unknown_frame
 from .base import Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings, NotSupported
 from .reference import side_of
 

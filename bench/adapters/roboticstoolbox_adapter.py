@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import (as_configuration, as_pose, check_method, frame_list, import_reason, reference_joint_names,
+from .common import (as_configuration, as_pose, check_method, frame_list, import_reason, reference_joint_names,
                       require, scatter_columns, unknown_frame)
 from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
 

@@ -60,7 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._common import (as_configuration, as_pose, check_method, frame_list, import_reason, reference_joint_limits,
+from .common import (as_configuration, as_pose, check_method, frame_list, import_reason, reference_joint_limits,
                       reference_joint_names, require, unknown_frame)
 from ._quiet import captured_output
 from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._common import JointMap, reference_joint_names, require
+from ..common import JointMap, reference_joint_names, require
 from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState
 
 AXES = {"xy": [0, 1], "xyz": [0, 1, 2]}

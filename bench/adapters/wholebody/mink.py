@@ -21,7 +21,7 @@ import numpy as np
 
 from reference_impl.rotation import rotation_angle
 
-from .._common import reference_joint_names, require
+from ..common import reference_joint_names, require
 from ..mink_adapter import body_pose, mujoco_urdf_text
 from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, residuals_ok
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from reference_impl.rotation import rotation_angle
 
-from .._common import reference_joint_names, require
+from ..common import reference_joint_names, require
 from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, residuals_ok
 
 DT, QP_SOLVER = 1.0, "daqp"

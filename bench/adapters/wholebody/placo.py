@@ -22,7 +22,7 @@ import numpy as np
 from reference_impl.floating_base import base_columns_from_local
 from reference_impl.rotation import rotation_angle
 
-from .._common import JointMap, reference_joint_names, require
+from ..common import JointMap, reference_joint_names, require
 from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, residuals_ok
 
 

@@ -22,7 +22,7 @@ import numpy as np
 import pandas as pd
 
 from ...adapters import Adapter, NotSupported, open_adapter
-from ...adapters._common import as_batch, frame_list, reference_joint_names, rotation_angles
+from ...adapters.common import as_batch, frame_list, reference_joint_names, rotation_angles
 
 COLUMNS = ["library_a", "library_b", "robot", "quantity", "statistic", "value", "unit", "n_configs",
            "n_frames", "note", "version_a", "version_b"]

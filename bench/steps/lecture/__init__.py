@@ -22,7 +22,7 @@ from pathlib import Path
 import pandas as pd
 
 from ...results import atomic_write_bytes
-from ._common import write_csv
+from .common import write_csv
 from .markdown import report_section
 
 __all__ = ["run_lecture", "run_step", "report_section", "REFERENCE_ADAPTER"]

@@ -27,7 +27,7 @@ from reference_impl.singularity import measures
 
 from robots.spec import ROLES
 
-from ._common import PITCH_ROLES, Leg, exception_text, joint_columns, make_leg, open_ik_adapters
+from .common import PITCH_ROLES, Leg, exception_text, joint_columns, make_leg, open_ik_adapters
 from .slides import lecture_figures
 
 LIFT_SPEED = 0.1  # m/s, vertical foot speed of the slide

@@ -37,7 +37,7 @@ from reference_impl import ik
 from reference_impl.rotation import rotation_angle
 
 from ..ik.protocol import IKProtocolSettings
-from ._common import PITCH_ROLES, Leg, exception_text, make_leg, open_ik_adapters
+from .common import PITCH_ROLES, Leg, exception_text, make_leg, open_ik_adapters
 from .slides import lecture_figures
 
 LECTURE_TARGETS = 81  # the lecture's figure: 0 … 0.4 m in 5 mm steps

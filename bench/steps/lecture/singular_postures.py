@@ -33,7 +33,7 @@ import pandas as pd
 from reference_impl import singularity
 
 from ...workloads import collinear_axes, random_configurations
-from ._common import Leg, make_leg, median_time_us
+from .common import Leg, make_leg, median_time_us
 
 # short key -> the family's name in reference_impl.singularity (its classifier's words)
 FAMILIES = dict(zip(("straight_knee", "yaw_roll_aligned", "roll_roll_aligned"), singularity.FAMILIES))

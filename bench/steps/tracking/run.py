@@ -60,7 +60,7 @@ def groups(adapter, spec, profile):
 
 def track_library(adapter, spec, trajectories, profile, progress=None):
     """(run frames, summary rows) of one opened library on one robot."""
-    from ...adapters._common import reference_joint_limits
+    from ...adapters.common import reference_joint_limits
     from ...robot_models import reference_robot
     from ...trajectories import nominal_configuration
 
