@@ -11,6 +11,8 @@ in as an object, as mink and pink pass ConfigurationLimit(model) to their solver
 
     InteriorLimits   Sugihara's LM on a log-barrier objective: iterates stay inside
     FallbackLimits   the lecture's LM, then InteriorLimits from the same start where it fails
+    Restarts         multi-start: seeded random starts inside the limits after a failure,
+                     until a success, the time limit or max_starts (solve_with_restarts)
 
 A policy has .method ("lm") and .solve(robot, link, target, *, W_E, w_bar, max_iter,
 tol, wrap_angles) -> IKResult, with the robot at the start (solve_ik sets it). The
@@ -20,6 +22,8 @@ take the same two objects.
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
@@ -86,8 +90,7 @@ class InteriorLimits:
     method = "lm"  # the solve_ik method this policy serves
 
     def scaled(self, robot, link: str) -> InteriorConstants:
-        """(μ_0, μ_min, ε) for the robot: mu0, mu_min × w_pos·l², bias_fade × √w_pos·l
-        (OP3 soles: μ_0 ≈ 0.0101, μ_min ≈ 1.0e-6, ε ≈ 2.0e-3, a position error of about 1.1 mm)."""
+        """(μ_0, μ_min, ε) for the robot: mu0, mu_min × w_pos·l², bias_fade × √w_pos·l."""
         l = ik.typical_link_length(robot, link)
         scale = ik.KAJITA_W_POS * l**2
         return InteriorConstants(self.mu0 * scale, self.mu_min * scale,
@@ -201,3 +204,52 @@ def interior_start(q: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.nd
     finite = np.isfinite(lower) & np.isfinite(upper)
     band = np.where(finite, 1e-3 * np.where(finite, upper - lower, 1.0), 1e-3)
     return np.minimum(np.maximum(q, lower + band), upper - band)
+
+
+# -- multi-start -------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Restarts:
+    """Random restarts (TRAC-IK's and the Robotics Toolbox's answer to local minima): after
+    the first start fails, starts drawn uniformly inside the joint limits ([−π, π] for an
+    unbounded joint), until a start succeeds, the time limit is spent or max_starts starts
+    (the first included) were tried. A multi-start method, not a one-start one.
+
+    The draws are reproducible: the generator is numpy's default_rng((seed, index)), seed
+    the benchmark's seed and index the target's position in its workload, so a target gets
+    the same starts in every run and on every path (recursive, numpy, compiled).
+    """
+
+    max_starts: int = 100  # the Toolbox's default search limit (slimit)
+    chunk: int = 16  # starts drawn per call of the generator
+
+    def starts(self, lower: np.ndarray, upper: np.ndarray, seed: int, index: int) -> Iterator[np.ndarray]:
+        """The random route starts after the first (at most max_starts − 1), drawn lazily."""
+        lo = np.where(np.isfinite(lower), lower, -np.pi)
+        hi = np.where(np.isfinite(upper), upper, np.pi)
+        rng = np.random.default_rng((int(seed), int(index)))
+        left = self.max_starts - 1
+        while left > 0:
+            block = rng.uniform(lo, hi, size=(min(self.chunk, left), len(lo)))
+            left -= len(block)
+            yield from block
+
+
+def solve_with_restarts(solve_from: Callable[[np.ndarray], IKResult], q0: np.ndarray, columns, lower, upper, *,
+                        seed: int, index: int, time_limit: float, restarts: Restarts = Restarts()
+                        ) -> tuple[IKResult, int]:
+    """(the first successful IKResult, or the last one; the starts used): solve_from(q) for the
+    full configuration q0, then for q0 with its route columns from restarts.starts(...),
+    stopping at the first success or once time_limit seconds have passed since the call."""
+    began = time.perf_counter()
+    result, used = solve_from(np.array(q0, dtype=float)), 1
+    if result.success:
+        return result, used
+    start = np.array(q0, dtype=float)
+    for route_start in restarts.starts(lower, upper, seed, index):
+        if time.perf_counter() - began >= time_limit:
+            break
+        start[columns] = route_start
+        result, used = solve_from(start.copy()), used + 1
+        if result.success:
+            break
+    return result, used

@@ -1,0 +1,200 @@
+"""One target per call, the whole LM in one compiled call (numba): what a controller pays per solve.
+
+    one = SingleSolve(layout, "l_leg_end")          # compiles once per (layout, link)
+    ok = one.solve(T, q0)                           # T (4, 4) float64, q0 (dof,) float64
+    one.q, one.iterations, one.error_norm           # the answer, in buffers owned by `one`
+    ok = one.solve(T, q0, mode=FALLBACK)            # the lecture's LM, then InteriorLimits' from q0
+    ok = one.solve_restarts(T, q0, seed, index, time_limit)   # + seeded random restarts (multi-start)
+
+The loop is lm_numba.lm_loop, the batched kernel's, so the iterates are those of
+lm_batch.lm_batch for the same start. What makes one call cheap:
+
+* the layout, the link, W_E, w̄ and the InteriorLimits constants are compile-time
+  constants of a kernel built for (layout, link): a call passes three arrays and a mode
+  (the numba dispatcher's cost grows with every argument it unboxes);
+* every scratch array is a view of one work buffer allocated when the object is built
+  (no allocation per call); tol and max_iter sit in that buffer (set_stopping);
+* the whole solve runs inside the kernel: the start moved inside the limits (interior),
+  the iterations, the fallback's second run, the wrap of revolute angles into
+  [mid − π, mid + π) and the verdict (converged AND finite AND route joints within
+  their limits), as lm_batch.finish judges;
+* the only check in Python is the target's shape.
+
+Restarts (solve_restarts) call the kernel once per start and read the clock between
+starts, in Python: a compiled kernel has no clock. The starts are
+reference_impl.ik_limits.Restarts' (seeded by seed and the target's index).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+from numba import njit
+
+from .. import ik_limits
+from . import lm_batch
+from .fk_numba import INLINE, JIT, model
+from .layout import Layout
+from .lm_numba import lm_loop
+
+PLAIN, INTERIOR, FALLBACK = 0, 1, 2  # the mode of a call: ik.lm_step, InteriorLimits, the two in turn
+_TWO_PI = 2.0 * math.pi
+
+
+class SingleSolve:
+    """The LM of one link for one target per call; results in this object's buffers,
+    overwritten by the next call (copy `q` to keep it).
+
+    interior: the InteriorLimits of the INTERIOR and FALLBACK modes (its defaults if None).
+    """
+
+    def __init__(self, layout: Layout, link: str, interior: ik_limits.InteriorLimits | None = None,
+                 tol: float = 1e-10, max_iter: int = 100):
+        self.layout, self.link = layout, link
+        self.interior = interior or ik_limits.InteriorLimits()
+        plan = lm_batch.lm_plan(layout, link)
+        self.lower_route, self.upper_route = plan.lower, plan.upper
+        self.columns = plan.columns
+        dof, k, L = layout.dof, len(plan.route), layout.n_links
+        sizes = dict(params=3, SC=3 * dof, T=12 * L, J=6 * dof, e=6, We=6, WJ=6 * k, W=36, sw=6, H=k * k, g=k,
+                     E=9, du=k, dl=k)
+        self.work = np.zeros(sum(sizes.values()))
+        self._offsets = {}
+        at = 0
+        for name, size in sizes.items():
+            self._offsets[name] = (at, at + size)
+            at += size
+        self.q = self._view("SC")[2 * dof:]  # the answer (full configuration), a view of the work buffer
+        self.error_norm = 0.0
+        self.iterations = 0
+        self.set_stopping(tol, max_iter)
+        self._kernel = _solve_kernel(layout, link, self.interior, self._offsets)
+        self._call = None
+
+    def _view(self, name: str) -> np.ndarray:
+        a, b = self._offsets[name]
+        return self.work[a:b]
+
+    def set_stopping(self, tol: float, max_iter: int) -> None:
+        """The stopping rule of the next calls: ‖e‖ < tol or max_iter iterations (per run)."""
+        params = self._view("params")
+        params[0], params[1] = float(tol), float(int(max_iter))
+
+    def solve(self, T, q0, mode: int = PLAIN) -> bool:
+        """Solve from q0 to the link pose T; True when the answer (self.q) converged, is finite
+        and has the route joints within their limits. self.iterations counts every iteration
+        (both runs in FALLBACK); self.error_norm is ‖e‖ at the last iterate."""
+        if T.shape != (4, 4):
+            raise ValueError(f"T must be a 4×4 pose, got shape {T.shape}")
+        code = self._kernel(self.work, q0, T, mode)
+        self.iterations = code >> 1
+        self.error_norm = self.work[2]
+        return bool(code & 1)
+
+    def solve_restarts(self, T, q0, seed: int, index: int, time_limit: float,
+                       restarts: ik_limits.Restarts = ik_limits.Restarts(), mode: int = FALLBACK) -> bool:
+        """solve(T, q0, mode), then from restarts' seeded random starts (seed, index) until a
+        success, time_limit seconds from the call, or restarts.max_starts starts;
+        self.starts: the starts used, self.iterations: their total iterations."""
+        began = time.perf_counter()
+        ok = self.solve(T, q0, mode)
+        total, self.starts = self.iterations, 1
+        if not ok:
+            start = np.array(q0, dtype=float)
+            for route_start in restarts.starts(self.lower_route, self.upper_route, seed, index):
+                if time.perf_counter() - began >= time_limit:
+                    break
+                start[self.columns] = route_start
+                ok = self.solve(T, start, mode)
+                total, self.starts = total + self.iterations, self.starts + 1
+                if ok:
+                    break
+        self.iterations = total
+        return ok
+
+
+def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits, offsets: dict):
+    """The kernel kernel(work, q0, T, mode) -> 2·iterations + success, specialised to (layout,
+    link, interior): the captured arrays and numbers are compile-time constants."""
+    parent, column, joint, aligned, sign, b, C0, C1, C2, slide = model(layout)
+    axis = layout.axis
+    plan = lm_batch.lm_plan(layout, link)
+    W_E, w_bar = np.ascontiguousarray(plan.W_E), float(plan.w_bar)
+    chain, route, target, lower, upper = plan.chain, plan.route, plan.target, plan.lower, plan.upper
+    mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link, interior)
+    rot0, rot_growth, mu_decay = interior.rot0, interior.rot_growth, interior.mu_decay
+    energy_scale, tau = interior.energy, interior.boundary
+    revolute, mid = lm_batch._wrap_plan(layout)
+    wrap = np.flatnonzero(revolute)
+    finite_limits = np.isfinite(lower) & np.isfinite(upper)
+    band = np.where(finite_limits, 1e-3 * np.where(finite_limits, upper - lower, 1.0), 1e-3)  # interior_start
+    inside_lo, inside_hi = lower + band, upper - band
+    dof, L, k = layout.dof, layout.n_links, len(route)
+    o = {name: offsets[name] for name in offsets}
+    p0, _ = o["params"]
+    sc0, sc1 = o["SC"]
+    t0, t1 = o["T"]
+    j0, j1 = o["J"]
+    e0, e1 = o["e"]
+    we0, we1 = o["We"]
+    wj0, wj1 = o["WJ"]
+    w0, w1 = o["W"]
+    sw0, sw1 = o["sw"]
+    h0, h1 = o["H"]
+    g0, g1 = o["g"]
+    E0, E1 = o["E"]
+    du0, du1 = o["du"]
+    dl0, dl1 = o["dl"]
+
+    @njit(**INLINE)
+    def run(work, SC, q0, Tt, use_interior):
+        """One run from q0: lm_loop; (converged, iterations, ‖e‖). SC[2, 0] holds the iterate."""
+        for i in range(dof):
+            SC[2, 0, i] = q0[i]
+        if use_interior:  # ik_limits.interior_start on the route
+            for m in range(k):
+                col = column[route[m]]
+                SC[2, 0, col] = min(max(SC[2, 0, col], inside_lo[m]), inside_hi[m])
+        T = work[t0:t1].reshape((1, L, 3, 4))
+        J = work[j0:j1].reshape((1, 6, dof))
+        W = work[w0:w1].reshape((6, 6))
+        sw = work[sw0:sw1]
+        for r in range(6):
+            sw[r] = 1.0
+            for c in range(6):
+                W[r, c] = W_E[r, c]
+        return lm_loop(SC, T, J, work[e0:e1], work[we0:we1], work[wj0:wj1].reshape((6, k)), W, sw,
+                       work[h0:h1].reshape((k, k)), work[g0:g1], work[E0:E1].reshape((3, 3)), work[du0:du1],
+                       work[dl0:dl1], Tt, W_E, w_bar, work[p0], int(work[p0 + 1]), use_interior,
+                       mu0, mu_min, bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain,
+                       route, target, parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis)
+
+    @njit(**INLINE)
+    def verdict(SC):
+        """Wrap the revolute angles (ik.wrap_revolute) and judge: finite AND route within limits."""
+        q = SC[2, 0]
+        for i in wrap:
+            turns = math.floor((q[i] - mid[i] + math.pi) / _TWO_PI)
+            if turns != 0.0:
+                q[i] = q[i] - _TWO_PI * turns
+        for m in range(k):
+            v = q[column[route[m]]]
+            if not (math.isfinite(v) and lower[m] <= v <= upper[m]):
+                return False
+        return True
+
+    @njit(**JIT)
+    def kernel(work, q0, Tt, mode):
+        SC = work[sc0:sc1].reshape((3, 1, dof))
+        converged, iterations, norm = run(work, SC, q0, Tt, mode == 1)
+        ok = converged and verdict(SC)
+        if mode == 2 and not ok:  # FallbackLimits: InteriorLimits from the same start
+            converged, more, norm = run(work, SC, q0, Tt, True)
+            iterations += more
+            ok = converged and verdict(SC)
+        work[p0 + 2] = norm
+        return 2 * iterations + (1 if ok else 0)
+
+    return kernel
