@@ -289,9 +289,10 @@ def _judged(row: dict, outcome, error, elapsed: float, robot, target, profile, s
     return row
 
 
-def _ik_settings(profile: ToleranceProfile, settings: IKProtocolSettings, target_kind: str) -> IKSettings:
+def _ik_settings(profile: ToleranceProfile, settings: IKProtocolSettings, target_kind: str, seed: int = 0,
+                 index: int = 0) -> IKSettings:
     return IKSettings(profile.position_tol, profile.rotation_tol, settings.max_iter, settings.time_limit,
-                      orientation=target_kind == "pose")
+                      orientation=target_kind == "pose", seed=seed, target_index=index)
 
 
 def _solve_row(runner: _LibraryRunner, method, robot, workload: Workload, i, q0, profile, settings) -> dict:
@@ -303,7 +304,8 @@ def _solve_row(runner: _LibraryRunner, method, robot, workload: Workload, i, q0,
     target = workload.targets[i]
     try:
         outcome, error, elapsed = runner.solve(target.copy(), row["frame"], q0.copy(),
-                                               _ik_settings(profile, settings, row["target_kind"]), method)
+                                               _ik_settings(profile, settings, row["target_kind"], workload.spec.seed, i),
+                                               method)
     except SolveHung:
         return _hung(row, settings.time_limit + settings.hang_grace_s)
     return _judged(row, outcome, error, elapsed, robot, target, profile, settings)
@@ -525,6 +527,13 @@ def _group_metrics(group: pd.DataFrame, settings: IKProtocolSettings) -> list[tu
     return metrics
 
 
+def is_multi_start(library: str, method: str) -> bool:
+    """Whether the adapter `library` declares `method` multi-start (Adapter.multi_start_methods)."""
+    from .adapters import ADAPTERS
+
+    return method in getattr(ADAPTERS.get(library), "multi_start_methods", ())
+
+
 def summarize_runs(runs: pd.DataFrame, settings: IKProtocolSettings, status_rows: Sequence[dict] = ()) -> pd.DataFrame:
     """Per-solve rows → long-schema summary; time_sgm_normalized is each group's
     shifted geometric mean over the best of the same robot/workload/start/profile."""
@@ -534,6 +543,8 @@ def summarize_runs(runs: pd.DataFrame, settings: IKProtocolSettings, status_rows
     for key, group in runs.groupby(by, sort=False, dropna=False):
         fields = dict(zip(by, key))
         note = "position-only targets" if (group["target_kind"] == "position").all() else ""
+        if is_multi_start(fields["library"], fields["method"]):
+            note = "; ".join(filter(None, ["multi-start (random restarts after a failure)", note]))
         for metric, value, unit in _group_metrics(group, settings):
             status = STATUS_OK if np.isfinite(value) else "no data"
             rows.append(summary_row(library=fields["library"], library_version=fields["library_version"],

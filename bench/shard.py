@@ -36,6 +36,7 @@ _CASE = ("library", "robot", "operation", "method", "setting", "workload", "star
 ROW_KEYS = {
     "timing.csv": _CASE,
     "ik_summary.csv": _CASE,
+    "ik_budget.csv": _CASE,  # one cell: the whole step runs on one shard (from its folder's ik_runs)
     "conformance.csv": ("library_a", "library_b", "robot", "quantity", "statistic"),
     # ik_runs: bench.ik_protocol.GROUP_KEY, one IK group (see ik_runs_key)
 }

@@ -52,6 +52,9 @@ class IKSettings:
     # False for a leg of fewer than 6 joints: the target is the frame's position only,
     # the rotation is neither a task nor checked (rotation_tol is then unused)
     orientation: bool = True
+    # a multi-start method's random restarts: numpy's default_rng((seed, target_index))
+    seed: int = 0
+    target_index: int = 0
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,8 @@ class Adapter(ABC):
     # methods whose ik_batch is a native batch solver (not the loop below): the IK
     # protocol hands those all targets of a frame in one call
     ik_batch_methods: tuple[str, ...] = ()
+    # methods that restart from random starts after a failure (multi-start, not one-start): the tables say so
+    multi_start_methods: tuple[str, ...] = ()
     # why ik_methods is empty for this robot (the IK tables' status), when it is
     ik_unsupported: str = "not supported: no IK"
 

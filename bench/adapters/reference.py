@@ -15,6 +15,10 @@ IK methods:
     (the result reports within_limits; capabilities.ik_joint_limits=False).
     The loop is the lecture's, with no clock in it: max_iter alone bounds it
     (recorded in settings_used).
+  * "lm_restarts" (multi-start): "lm" from q0, then from seeded random starts inside the
+    joint limits (reference_impl.ik_limits.Restarts, numpy's default_rng((settings.seed,
+    settings.target_index))) until a start succeeds (converged and within the limits), the
+    time limit (settings.time_limit, read between starts) or Restarts.max_starts starts.
   * "analytic": the closed form of the lecture for a leg (reference_impl.analytic.leg_ik
     on bench.robot_models.closed_form_leg); offered only for robots whose legs have
     Kajita's structure and only for their foot frames (spec.feet). No iteration
@@ -36,6 +40,7 @@ from ._common import as_configuration, as_pose, check_method, frame_list, scatte
 from .base import Adapter, Capabilities, IKOutcome, IKSettings, NotSupported
 
 ITERATIVE_METHODS = ("newton", "lm", "dls")
+RESTART_METHODS = ("lm_restarts",)  # multi-start: "lm" with seeded random restarts
 
 
 def side_of(spec, frame: str) -> str:
@@ -61,7 +66,8 @@ class ReferenceAdapter(Adapter):
     name = "reference"
     library = "humanoid-leg-kinematics-bench"
     capabilities = Capabilities(batched=False, mass=True, ik_joint_limits=False)
-    ik_methods = ITERATIVE_METHODS + ("analytic",)
+    ik_methods = ITERATIVE_METHODS + RESTART_METHODS + ("analytic",)
+    multi_start_methods = RESTART_METHODS
 
     def __init__(self, spec):
         super().__init__(spec)
@@ -70,7 +76,7 @@ class ReferenceAdapter(Adapter):
         self.robot = load_robot(spec.urdf)
         self.joint_names = list(self.robot.joint_names)
         if closed_form_unavailable(spec):
-            self.ik_methods = ITERATIVE_METHODS
+            self.ik_methods = ITERATIVE_METHODS + RESTART_METHODS
 
     # -- kinematics ---------------------------------------------------------------------
     def _set(self, q) -> None:
@@ -109,6 +115,8 @@ class ReferenceAdapter(Adapter):
             tol = min(settings.position_tol, settings.rotation_tol)
             result = leg_ik(closed_form_leg(self.spec, side_of(self.spec, frame)), target, tol=tol)
             settings_used = f"closed form (no iteration), its FK check at tol {tol:g}"
+        elif method in RESTART_METHODS:
+            result, settings_used = self._solve_restarts(target, frame, q0, settings)
         else:
             result, settings_used = self._solve_iterative(target, frame, q0, settings, method)
         return IKOutcome(
@@ -128,4 +136,20 @@ class ReferenceAdapter(Adapter):
         used = (f"tol {tol:g} (one tolerance, min of position/rotation), max_iter {settings.max_iter}, "
                 "no time limit (reference loop)") if settings.orientation else (
                 f"position only: tol {tol:g} on |Δp|, max_iter {settings.max_iter}, no time limit (reference loop)")
+        return result, used
+
+    def _solve_restarts(self, target, frame, q0, settings: IKSettings):
+        """"lm" with reference_impl.ik_limits.Restarts (see the module docstring)."""
+        from reference_impl.ik_limits import Restarts, solve_with_restarts
+
+        restarts = Restarts()
+        columns = [self.joint_names.index(j) for j in self.robot.route_joints(frame)]
+        lower, upper = (limit[columns] for limit in self.robot.joint_limits)
+        result, starts = solve_with_restarts(
+            lambda q: self._solve_iterative(target, frame, q, settings, "lm")[0], q0, columns, lower, upper,
+            seed=settings.seed, index=settings.target_index, time_limit=settings.time_limit, restarts=restarts)
+        used = (f"multi-start: the lecture's LM from q0, then seeded random starts inside the limits "
+                f"(default_rng(({settings.seed}, {settings.target_index}))) until success, the time limit "
+                f"{settings.time_limit:g} s or {restarts.max_starts} starts; {starts} used; max_iter "
+                f"{settings.max_iter} per start")
         return result, used

@@ -26,9 +26,20 @@ IK methods:
     leaves both out: its loops are tested equal to these (tests/test_lm_limits.py),
     and one recursive solve of a few dozen iterations in Python would make these
     rows cost the IK protocol many times the fast paths' time.
+  * "lm_fallback_restarts" (multi-start, multi_start_methods): "lm_fallback" from q0, then
+    from seeded random starts inside the joint limits (reference_impl.ik_limits.Restarts,
+    numpy's default_rng((settings.seed, settings.target_index))) until a start succeeds,
+    the time limit (settings.time_limit, read between starts) or Restarts.max_starts
+    starts. One target per call (not a batch method: each target gets its own budget);
+    the numba adapter runs each start as one call of kernels_numba.SingleSolve.
   * "analytic": the closed-form leg IK of reference_impl.analytic for the foot
     frames of robots that have one (spec.feet), batched.
 ik_batch solves all targets of one frame in one call (targets share the frame).
+
+Public calls for the benchmark's fast-path targets (no reading of internals):
+lm_batch_solve (the batched LM with a named limits policy and optional restarts),
+poses_batch / jacobians_into (the raw batched outputs, into preallocated arrays),
+leg_constants_of, route_columns, single_solver (numba).
 """
 
 from __future__ import annotations
@@ -37,17 +48,22 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from reference_impl.ik_limits import FallbackLimits, InteriorLimits
+from reference_impl.ik_limits import FallbackLimits, InteriorLimits, Restarts, solve_with_restarts
 
 from ._common import as_batch, as_configuration, as_pose, frame_list, unknown_frame
 from .base import Adapter, AdapterUnavailable, Capabilities, IKOutcome, IKSettings, NotSupported
 from .reference import side_of
 
 # IK method -> the limits policy of reference_impl.ik_limits it passes (None: the lecture's check)
-LM_LIMITS = {"lm": None, "lm_interior": InteriorLimits(), "lm_fallback": FallbackLimits()}
+LM_LIMITS = {"lm": None, "lm_interior": InteriorLimits(), "lm_fallback": FallbackLimits(),
+             "lm_fallback_restarts": FallbackLimits()}
 LIMITS_USED = {"lm": "joint limits not enforced",
                "lm_interior": "joint limits: interior (log barrier, iterates stay inside)",
-               "lm_fallback": "joint limits not enforced, then interior for the failures"}
+               "lm_fallback": "joint limits not enforced, then interior for the failures",
+               "lm_fallback_restarts": "joint limits not enforced, then interior for the failures, per start"}
+RESTART_METHODS = ("lm_fallback_restarts",)
+# the fast-path targets' names of the joint-limit handling -> the policy
+LIMITS_POLICIES = {"check": None, "interior": InteriorLimits(), "fallback": FallbackLimits()}
 
 
 class ReferenceFastNumpyAdapter(Adapter):
@@ -56,12 +72,13 @@ class ReferenceFastNumpyAdapter(Adapter):
     name = "reference_fast_numpy"
     library = "humanoid-leg-kinematics-bench"
     capabilities = Capabilities(batched=True, mass=False, ik_joint_limits=False)
-    ik_methods = ("lm", "lm_interior", "lm_fallback", "analytic")
+    ik_methods = ("lm", "lm_interior", "lm_fallback", "lm_fallback_restarts", "analytic")
+    multi_start_methods = RESTART_METHODS
 
     @property
     def ik_batch_methods(self) -> tuple[str, ...]:
-        """Every IK method here is a vectorised batch solve."""
-        return self.ik_methods
+        """Every one-start IK method here is a vectorised batch solve."""
+        return tuple(m for m in self.ik_methods if m not in RESTART_METHODS)
 
     @classmethod
     def unavailable_reason(cls) -> str:
@@ -77,7 +94,7 @@ class ReferenceFastNumpyAdapter(Adapter):
         self.joint_names = list(self.layout.joint_names)
         self._legs: dict[str, object] = {}
         if not self._has_closed_form():
-            self.ik_methods = ("lm", "lm_interior", "lm_fallback")
+            self.ik_methods = ("lm", "lm_interior", "lm_fallback", "lm_fallback_restarts")
         if not all(spec.full_pose(side) for side in spec.feet):
             # the batched LM kernels solve 6-D pose errors; a shorter leg's targets are positions
             self.ik_methods = ()
@@ -96,6 +113,47 @@ class ReferenceFastNumpyAdapter(Adapter):
 
     def _leg_ik(self, constants, targets):
         return self.fast.analytic_batch.leg_ik_batch(constants, targets)
+
+    # -- public calls for the fast-path targets -------------------------------------------
+    def route_columns(self, frame: str) -> np.ndarray:
+        """q columns of the joints between the root and frame (the Jacobian's non-zero columns)."""
+        self._check_frame(frame)
+        return self.layout.route_columns(frame)
+
+    def poses_batch(self, Q, out=None, links=None):
+        """(p (N, L', 3), R (N, L', 3, 3)) of every link (links None) or of the named links;
+        out: the (p, R) of an earlier call, overwritten (numba only; numpy allocates)."""
+        if links is not None or out is not None:
+            raise NotSupported(f"{self.name}: no FK of selected links or into a given output")
+        return self.fast.fk_numpy.fk_batch(self.layout, Q)
+
+    def jacobians_into(self, Q, frame: str, out=None) -> np.ndarray:
+        """Jacobians (N, 6, dof) of frame (zero columns off its route); out: an earlier result
+        to overwrite (numba only)."""
+        self._check_frame(frame)
+        if out is not None:
+            raise NotSupported(f"{self.name}: no Jacobian into a given output")
+        return self.fast.fk_numpy.jacobian_batch(self.layout, Q, frame)
+
+    def lm_batch_solve(self, frame: str, targets, q0, limits: str = "check", restarts: int = 0, seed: int = 0,
+                       tol: float = 1e-10, max_iter: int = 100):
+        """The batched LM (lm_batch.LMBatchResult) on targets of one frame from q0; limits: a
+        key of LIMITS_POLICIES; restarts > 0: lm_batch.with_restarts (that many rounds)."""
+        self._check_frame(frame)
+        policy = LIMITS_POLICIES[limits]
+        solve = lambda layout, link, T, Q0, **options: self._lm(link, T, Q0, tol, max_iter, policy)  # noqa: E731
+        if restarts:
+            result, _ = self.fast.lm_batch.with_restarts(solve, self.layout, frame, targets, q0, restarts, seed=seed)
+            return result
+        return solve(self.layout, frame, targets, q0)
+
+    def leg_constants_of(self, frame: str):
+        """The closed form's constants of frame's leg (analytic_batch.LegConstants)."""
+        return self._leg_constants(frame)[1]
+
+    def leg_ik_raw(self, frame: str, targets):
+        """The batched closed form's raw result (analytic_batch.FastLegIK) for targets of frame."""
+        return self._leg_ik(self.leg_constants_of(frame), targets)
 
     # -- kinematics ---------------------------------------------------------------------
     def _check_frame(self, frame) -> int:
@@ -136,12 +194,47 @@ class ReferenceFastNumpyAdapter(Adapter):
         return self._legs[frame]
 
     def ik(self, target, frame: str, q0, settings: IKSettings, method: str) -> IKOutcome:
+        if method in RESTART_METHODS and method in self.ik_methods:
+            self._check_frame(frame)
+            return self._ik_restarts(as_pose(target), frame, as_configuration(q0, len(self.joint_names)), settings)
         return self.ik_batch(as_pose(target)[None], frame, q0, settings, method)[0]
+
+    def _restart_used(self, settings: IKSettings, starts: int, restarts: Restarts) -> str:
+        tol = min(settings.position_tol, settings.rotation_tol)
+        return (f"multi-start: lm_fallback from q0, then seeded random starts inside the limits "
+                f"(default_rng(({settings.seed}, {settings.target_index}))) until success, the time limit "
+                f"{settings.time_limit:g} s or {restarts.max_starts} starts; {starts} used; tol {tol:g} on ‖e‖, "
+                f"max_iter {settings.max_iter} per run")
+
+    def _ik_restarts(self, target, frame: str, q0, settings: IKSettings) -> IKOutcome:
+        """lm_fallback_restarts, one target (see the module docstring)."""
+        from types import SimpleNamespace
+
+        tol, restarts = min(settings.position_tol, settings.rotation_tol), Restarts()
+
+        def solve_from(q):
+            out = self._lm(frame, target[None], q[None], tol, settings.max_iter, FallbackLimits())
+            return SimpleNamespace(success=bool(out.success[0]), q=out.q[0], iterations=int(out.iterations[0]),
+                                   error_norm=float(out.error_norm[0]))
+        columns = self.layout.route_columns(frame)
+        result, starts = solve_with_restarts(solve_from, q0, columns, self.layout.lower[columns],
+                                             self.layout.upper[columns], seed=settings.seed,
+                                             index=settings.target_index, time_limit=settings.time_limit,
+                                             restarts=restarts)
+        return IKOutcome(q=result.q, library_success=result.success, iterations=result.iterations,
+                         message=f"‖e‖ = {result.error_norm:.3g} after {starts} start(s)",
+                         settings_used=self._restart_used(settings, starts, restarts))
 
     def ik_batch(self, targets, frame: str, q0, settings: IKSettings, method: str) -> list[IKOutcome]:
         if method not in self.ik_methods:
             raise NotSupported(f"{self.name}: IK method {method!r} not offered; use one of {self.ik_methods}")
         self._check_frame(frame)
+        if method in RESTART_METHODS:  # one budget per target: one call each, target_index counting on
+            from dataclasses import replace
+
+            starts = np.broadcast_to(np.asarray(q0, dtype=float), (len(targets), len(self.joint_names)))
+            return [self.ik(T, frame, q, replace(settings, target_index=settings.target_index + n), method)
+                    for n, (T, q) in enumerate(zip(np.asarray(targets, dtype=float), starts))]
         targets = np.stack([as_pose(T) for T in np.asarray(targets, dtype=float)])
         dof = len(self.joint_names)
         starts = as_batch(np.broadcast_to(np.asarray(q0, dtype=float), (len(targets), dof)), dof)
@@ -185,6 +278,7 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
             raise AdapterUnavailable(str(exc)) from exc
         super().__init__(spec)
         self._single: dict[str, object] = {}
+        self._solvers: dict[str, object] = {}
         self.compile_seconds = self._compile()
 
     def _compile(self) -> dict[str, float]:
@@ -201,7 +295,51 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
             started = time.perf_counter()
             self.ik_batch(target, frame, q0, IKSettings(max_iter=1), method)
             times[f"ik_{method}"] = time.perf_counter() - started
+        if any(m in self.ik_methods for m in ("lm", "lm_fallback_restarts")):  # 6-D legs: every foot's SingleSolve
+            for n, foot in enumerate(dict.fromkeys(self.spec.feet.values())):
+                started = time.perf_counter()
+                self.single_solver(foot).solve(np.ascontiguousarray(self.fk(q0, [foot])[0]), q0)
+                times[f"single_solve_{n}"] = time.perf_counter() - started
         return times
+
+    def single_solver(self, frame: str):
+        """The cached kernels_numba.SingleSolve of frame (one target per call, compiled on
+        first use: seconds; the adapter compiles every foot's when it is built)."""
+        self._check_frame(frame)
+        if frame not in self._solvers:
+            self._solvers[frame] = self.kernels.SingleSolve(self.layout, frame)
+        return self._solvers[frame]
+
+    def ik(self, target, frame: str, q0, settings: IKSettings, method: str) -> IKOutcome:
+        """As the numpy adapter's; a multi-start method checks its input with one compiled
+        call (kernels_numba.valid_input; as_pose / as_configuration say what is wrong)."""
+        if method not in RESTART_METHODS or method not in self.ik_methods:
+            return super().ik(target, frame, q0, settings, method)
+        from reference_impl.ik import ROTATION_TOL
+
+        self._check_frame(frame)
+        T, q = np.asarray(target, dtype=np.float64), np.asarray(q0, dtype=np.float64)
+        if T.shape != (4, 4) or q.shape != (len(self.joint_names),) or not self.kernels.valid_input(T, q,
+                                                                                                   ROTATION_TOL):
+            T, q = as_pose(target), as_configuration(q0, len(self.joint_names))  # raise the message
+        return self._ik_restarts(np.ascontiguousarray(T), frame, np.ascontiguousarray(q), settings)
+
+    def _ik_restarts(self, target, frame: str, q0, settings: IKSettings) -> IKOutcome:
+        """lm_fallback_restarts with SingleSolve: each start is one compiled call."""
+        one, restarts = self.single_solver(frame), Restarts()
+        one.set_stopping(min(settings.position_tol, settings.rotation_tol), settings.max_iter)
+        ok = one.solve_restarts(target, q0, settings.seed, settings.target_index,
+                                settings.time_limit, restarts, mode=self.kernels.FALLBACK)
+        return IKOutcome(q=one.q.copy(), library_success=ok, iterations=one.iterations,
+                         message=f"‖e‖ = {one.error_norm:.3g} after {one.starts} start(s)",
+                         settings_used=self._restart_used(settings, one.starts, restarts))
+
+    def poses_batch(self, Q, out=None, links=None):
+        return self.kernels.fk_batch(self.layout, Q, out=out, links=links)
+
+    def jacobians_into(self, Q, frame: str, out=None) -> np.ndarray:
+        self._check_frame(frame)
+        return self.kernels.jacobian_batch(self.layout, Q, frame, out=out)
 
     @property
     def version(self) -> str:

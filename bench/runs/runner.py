@@ -26,6 +26,7 @@ STEPS = (
     Step("conformance", "bench.steps.conformance:run_step", "every library against every other (conformance.csv)"),
     Step("timing", "bench.steps.timing:run_step", "pytest-benchmark FK/Jacobian/IK/batch timings (timing.csv)"),
     Step("ik", "bench.steps.ik:run_step", "IK protocol over the workloads (ik_runs.csv, ik_summary.csv)"),
+    Step("ik_budget", "bench.steps.ik_budget:run_step", "IK success against time budget (ik_budget.csv)"),
     Step("lecture", "bench.lecture:run_step", "the lecture's experiments and figures"),
     Step("fast_targets", "bench.fast_targets:run_step", "fast-path targets side by side (fast_targets.csv)"),
     Step("report", "bench.report:run_step", "REPORT.md and plots from the CSVs"),

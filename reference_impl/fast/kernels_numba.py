@@ -23,11 +23,11 @@ from .fk_numba import (BLOCK, INLINE, JIT, PREFETCH_AHEAD, SINCOS_LIMIT, SingleC
                        jacobian_batch, jacobian_columns, model, prefetch_row, sincos, sincos_into)
 from .layout import Layout
 from .lm_numba import lm_batch_solve
-from .lm_single_numba import SingleSolve
+from .lm_single_numba import FALLBACK, INTERIOR, PLAIN, SingleSolve, valid_input
 
-__all__ = ["BLOCK", "INLINE", "JIT", "PREFETCH_AHEAD", "SINCOS_LIMIT", "SingleCall", "SingleSolve", "chain_poses",
+__all__ = ["BLOCK", "FALLBACK", "INTERIOR", "PLAIN", "INLINE", "JIT", "PREFETCH_AHEAD", "SINCOS_LIMIT", "SingleCall", "SingleSolve", "chain_poses",
            "compile_all", "fk_batch", "jacobian_batch", "jacobian_columns", "leg_ik_batch", "lm_batch_solve", "model",
-           "prefetch_row", "sincos", "sincos_into"]
+           "prefetch_row", "sincos", "sincos_into", "valid_input"]
 
 
 # -- compile time ------------------------------------------------------------------------------

@@ -43,6 +43,32 @@ PLAIN, INTERIOR, FALLBACK = 0, 1, 2  # the mode of a call: ik.lm_step, InteriorL
 _TWO_PI = 2.0 * math.pi
 
 
+@njit(**JIT)
+def valid_input(T, q, rotation_tol):
+    """True when T (4, 4) is a proper rigid transform (finite, bottom row 0 0 0 1, |RᵀR − I| and
+    |det R − 1| ≤ rotation_tol, as reference_impl.ik.as_pose checks) and q is finite: the cheap
+    check before a single solve (the caller calls as_pose for the message when it fails)."""
+    for r in range(4):
+        for c in range(4):
+            if not math.isfinite(T[r, c]):
+                return False
+    if T[3, 0] != 0.0 or T[3, 1] != 0.0 or T[3, 2] != 0.0 or T[3, 3] != 1.0:
+        return False
+    for a in range(3):
+        for b in range(3):
+            v = T[0, a] * T[0, b] + T[1, a] * T[1, b] + T[2, a] * T[2, b] - (1.0 if a == b else 0.0)
+            if not abs(v) <= rotation_tol:
+                return False
+    det = (T[0, 0] * (T[1, 1] * T[2, 2] - T[1, 2] * T[2, 1]) - T[0, 1] * (T[1, 0] * T[2, 2] - T[1, 2] * T[2, 0])
+           + T[0, 2] * (T[1, 0] * T[2, 1] - T[1, 1] * T[2, 0]))
+    if not abs(det - 1.0) <= rotation_tol:
+        return False
+    for i in range(q.shape[0]):
+        if not math.isfinite(q[i]):
+            return False
+    return True
+
+
 class SingleSolve:
     """The LM of one link for one target per call; results in this object's buffers,
     overwritten by the next call (copy `q` to keep it).
