@@ -53,8 +53,6 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from reference_impl.ik_limits import FallbackLimits, InteriorLimits
-
 from .adapters.base import IKSettings
 from .results import STATUS_OK, summary_frame, summary_row
 from .threads import single_thread
@@ -63,6 +61,8 @@ from .timing.paired import alternating_calls, interleaved
 TARGETS_FILE = Path(__file__).with_name("fast_targets.toml")
 NUMBA = "reference_fast_numba"
 PARTS = ("value", "peer_value", "ratio", "needed", "reached")
+# a target's peer that the measure picks among the selected libraries (its rows name the one picked)
+CHOSEN_PEERS = ("fastest_peer",)
 DIRECTIONS = ("<=", ">=")
 # The LM targets' stopping rule: the suite's default IKSettings (its tolerance in m and rad, its max_iter)
 LM_TOL = min(IKSettings().position_tol, IKSettings().rotation_tol)
@@ -85,6 +85,7 @@ class Target:
     what: str
     scope: str = "all"
     options: dict = field(default_factory=dict)
+    robots: list = field(default_factory=list)  # measured only on these robots (empty: every robot)
 
     @property
     def libraries(self) -> tuple[str, ...]:
@@ -185,12 +186,12 @@ class Rows(list):
         self.info(target.path, robot, metric=f"{target.id}:value", value=measured.value, unit=target.unit, note=note,
                   **keys)
         if target.peer:
-            self.info(target.peer, robot, metric=f"{target.id}:peer_value", value=measured.peer_value,
+            self.info(measured.peer_name or target.peer, robot, metric=f"{target.id}:peer_value", value=measured.peer_value,
                       unit=target.unit, note=measured.peer_note, **keys)
         compared, reached = judge(target, measured.value, measured.peer_value)
         if target.compare == "ratio":
             self.info(target.path, robot, metric=f"{target.id}:ratio", value=compared, unit="ratio",
-                      note=f"{target.path} / {target.peer}", **keys)
+                      note=f"{target.path} / {measured.peer_name or target.peer}", **keys)
         if judged:
             unit = "ratio" if target.compare == "ratio" else target.unit
             self.info(target.path, robot, metric=f"{target.id}:needed", value=target.needed, unit=unit,
@@ -215,18 +216,21 @@ class Measured:
     setting: str = ""
     workload: str = ""
     start_policy: str = ""
+    peer_name: str = ""  # the peer measured, when the target's peer is a choice ("fastest_peer")
 
 
 # -- one robot ----------------------------------------------------------------------------------------
 class RobotCase:
     """A robot of the run: its spec, reference robot, workloads and adapters, built on first use."""
 
-    def __init__(self, robot: str, sizes: FastSizes, seed: int, rows: Rows, rtb_methods=(), frames=()):
+    def __init__(self, robot: str, sizes: FastSizes, seed: int, rows: Rows, rtb_methods=(), frames=(),
+                 libraries=(), out_dir=None):
         from robots import SIDES, get_robot_spec
 
         from .robot_models import closed_form_unavailable, reference_robot
 
         self.name, self.sizes, self.seed, self.rows = robot, sizes, seed, rows
+        self.libraries, self.out_dir = tuple(libraries), out_dir
         self.spec = get_robot_spec(robot)
         self.robot = reference_robot(robot)
         self.legs_only = set(self.robot.joint_names) == set(self.spec.joint_names)
@@ -242,19 +246,17 @@ class RobotCase:
 
     # -- adapters ------------------------------------------------------------------------
     def adapter(self, name: str):
-        """The adapter `name` for this robot (bench.adapters.make_adapter, built once), or
-        Unavailable with the reason: its AdapterUnavailable, or "not available" for a name
-        the registry does not hold."""
-        from .adapters import ADAPTERS, AdapterUnavailable, make_adapter
+        """The adapter `name` for this robot (bench.adapters.open_adapter, built once), or
+        Unavailable with the reason: why it cannot open, or "not available" for a name the
+        registry does not hold."""
+        from .adapters import ADAPTERS, open_adapter
 
         if name not in self._adapters:
             if name not in ADAPTERS:
                 self._adapters[name] = Unavailable(f"not available: no adapter {name!r} in this installation")
             else:
-                try:
-                    self._adapters[name] = make_adapter(name, self.spec)
-                except AdapterUnavailable as exc:
-                    self._adapters[name] = Unavailable(str(exc))
+                adapter, why = open_adapter(name, self.spec)
+                self._adapters[name] = adapter if adapter is not None else Unavailable(why)
         adapter = self._adapters[name]
         if isinstance(adapter, Unavailable):
             raise adapter
@@ -307,35 +309,20 @@ class RobotCase:
 
 
 class FastPath:
-    """The calls of one fast adapter (reference_fast_numba or reference_fast_numpy) a target times."""
+    """The public calls of one fast adapter (reference_fast_numba or reference_fast_numpy) a target times."""
 
     def __init__(self, adapter):
         from .adapters.reference_fast import ReferenceFastNumbaAdapter
 
-        self.adapter, self.layout, self.fast = adapter, adapter.layout, adapter.fast
+        self.adapter = adapter
         self.numba = isinstance(adapter, ReferenceFastNumbaAdapter)
-        if self.numba:
-            kernels = adapter.kernels
-            self.fk_batch, self.jacobian_batch = kernels.fk_batch, kernels.jacobian_batch
-            self.lm, self.leg_ik = kernels.lm_batch_solve, kernels.leg_ik_batch
-        else:
-            fast = adapter.fast
-            self.fk_batch, self.jacobian_batch = fast.fk_numpy.fk_batch, fast.fk_numpy.jacobian_batch
-            self.lm, self.leg_ik = fast.lm_batch.lm_batch, fast.analytic_batch.leg_ik_batch
+        self.fk_batch, self.jacobian_batch = adapter.poses_batch, adapter.jacobians_into
+        self.leg_ik, self.route_columns = adapter.leg_ik_raw, adapter.route_columns
 
     def lm_solve(self, foot: str, targets, q0, limits: str, restarts: int = 0, seed: int = 0):
         """The batched LM of this path on targets of one foot (LMBatchResult); limits names the
-        policy as the targets table does (LIMITS_POLICIES)."""
-        options = dict(tol=LM_TOL, max_iter=LM_MAX_ITER, limits=LIMITS_POLICIES[limits])
-        if restarts:
-            result, _ = self.fast.lm_batch.with_restarts(self.lm, self.layout, foot, targets, q0, restarts, seed=seed,
-                                                         **options)
-            return result
-        return self.lm(self.layout, foot, targets, q0, **options)
-
-
-# the targets table's names of the LM's joint-limit handling -> reference_impl.ik_limits policy
-LIMITS_POLICIES = {"check": None, "interior": InteriorLimits(), "fallback": FallbackLimits()}
+        policy as the targets table does (reference_fast.LIMITS_POLICIES)."""
+        return self.adapter.lm_batch_solve(foot, targets, q0, limits, restarts, seed, tol=LM_TOL, max_iter=LM_MAX_ITER)
 
 
 # -- measures: one function per `measure` of the targets table ---------------------------------------------
@@ -347,7 +334,7 @@ def _recursive_fk(robot, q):
 def fk_deviation(case: RobotCase, target: Target) -> Measured:
     """max |p_fast − p_ref|, |R_fast − R_ref| over every link, against Robot.forward_kinematics."""
     path, Q = case.fast(target.path), case.Q[: case.sizes.check_configs]
-    p, R = path.fk_batch(path.layout, Q)
+    p, R = path.fk_batch(Q)
     deviation = 0.0
     for n, q in enumerate(Q):
         p_ref, R_ref = _recursive_fk(case.robot, q)
@@ -360,7 +347,7 @@ def jacobian_deviation(case: RobotCase, target: Target) -> Measured:
     path, Q = case.fast(target.path), case.Q[: case.sizes.check_configs]
     deviation = 0.0
     for sole in case.soles:
-        J = path.jacobian_batch(path.layout, Q, sole)[:, :, path.layout.route_columns(sole)]
+        J = path.jacobian_batch(Q, sole)[:, :, path.route_columns(sole)]
         for n, q in enumerate(Q):
             case.robot.forward_kinematics(q)
             deviation = max(deviation, np.abs(J[n] - case.robot.jacobian(sole)).max())
@@ -369,7 +356,7 @@ def jacobian_deviation(case: RobotCase, target: Target) -> Measured:
 
 def _pinocchio(case: RobotCase):
     pin = case.adapter("pinocchio")
-    return pin, pin.pin, pin.model, pin.data, np.ascontiguousarray(pin.q_map.scatter(case.Q, pin.model.nq))
+    return (pin, *pin.native_inputs(case.Q))
 
 
 def _pinocchio_fk(case: RobotCase, frames: str):
@@ -391,13 +378,12 @@ def _pinocchio_fk(case: RobotCase, frames: str):
 
 
 def _pytorch_fk(case: RobotCase, frames: str):
-    pk = case.adapter("pytorch_kinematics_cpu")
-    torch, th = pk.torch, pk._tensor(pk.q_map.scatter(case.Q, len(pk.joint_names)))
-    indices = None if frames == "every_link" else pk.chain.get_frame_indices(*case.soles)
+    torch, chain, th = case.adapter("pytorch_kinematics_cpu").native_inputs(case.Q)
+    indices = None if frames == "every_link" else chain.get_frame_indices(*case.soles)
 
     def run():
         with torch.no_grad():
-            pk.chain.forward_kinematics(th, frame_indices=indices)
+            chain.forward_kinematics(th, frame_indices=indices)
     return run, ("chain.forward_kinematics(th" + (")" if indices is None else ", frame_indices=the soles)")
                  + ", float64 batch tensor, torch on 1 thread")
 
@@ -421,11 +407,11 @@ def fk_batch(case: RobotCase, target: Target) -> Measured:
     if frames == "soles":
         if not path.numba:
             raise Unavailable(f"not supported: {target.path} has no FK of selected links")
-        out = path.fk_batch(path.layout, Q, links=case.soles)
-        fast = lambda: path.fk_batch(path.layout, Q, out=out, links=case.soles)  # noqa: E731
+        out = path.fk_batch(Q, links=case.soles)
+        fast = lambda: path.fk_batch(Q, out=out, links=case.soles)  # noqa: E731
     elif frames == "every_link":
-        out = path.fk_batch(path.layout, Q)
-        fast = lambda: path.fk_batch(path.layout, Q, out=out)  # noqa: E731
+        out = path.fk_batch(Q)
+        fast = lambda: path.fk_batch(Q, out=out if path.numba else None)  # noqa: E731
     else:
         raise ValueError(f"{TARGETS_FILE}: target {target.id!r}: frames {frames!r} is not every_link or soles")
     peer, peer_note = peer_fk(case, frames)
@@ -442,8 +428,8 @@ def jacobian_batch(case: RobotCase, target: Target) -> Measured:
     """Seconds per configuration of the batched left-sole Jacobian against Pinocchio's loop."""
     _peer_of({"pinocchio": None}, target)
     path, Q, N, frame = case.fast(target.path), case.Q, case.sizes.configs, case.left
-    out = path.jacobian_batch(path.layout, Q, frame)
-    fast = lambda: path.jacobian_batch(path.layout, Q, frame, out=out)  # noqa: E731
+    out = path.jacobian_batch(Q, frame)
+    fast = lambda: path.jacobian_batch(Q, frame, out=out if path.numba else None)  # noqa: E731
     pin, pinocchio, model, data, Qp = _pinocchio(case)
     fid, lwa = pin.frame_id(frame), pinocchio.LOCAL_WORLD_ALIGNED
 
@@ -452,7 +438,9 @@ def jacobian_batch(case: RobotCase, target: Target) -> Measured:
             pinocchio.computeFrameJacobian(model, data, q, fid, lwa)
 
     t = interleaved({"fast": fast, "peer": peer}, case.sizes.repeats)
-    return Measured(t["fast"] / N, t["peer"] / N, f"frame {frame}; outputs into a preallocated array; alternating",
+    bound = jacobian_write_note(case, target.path, frame)
+    return Measured(t["fast"] / N, t["peer"] / N, f"frame {frame}; outputs into a preallocated array; alternating; "
+                    + bound,
                     f"Python loop of pin.computeFrameJacobian(..., LOCAL_WORLD_ALIGNED), frame {frame}",
                     setting=str(N), workload="random_configs")
 
@@ -524,23 +512,38 @@ def memory_note(case: RobotCase, path: str) -> str:
             f"{per_config / bandwidth * 1e9:.3g} ns at the measured write bandwidth")
 
 
+def jacobian_write_note(case: RobotCase, path: str, frame: str) -> str:
+    """The batched Jacobian's output bound: it writes 6 × dof doubles per configuration (the
+    off-route columns too, zeros the caller may keep), of which 6 × route are computed; rows
+    `jacobian_bytes_written_per_config` and `jacobian_write_time_per_config_at_bandwidth`."""
+    dof, route = len(case.robot.joint_names), len(case.robot.route_joints(frame))
+    per_config = 6 * dof * 8
+    bandwidth = write_bandwidth(case)
+
+    def rows():
+        keys = dict(method=f"frame={frame}", setting=str(case.sizes.configs))
+        case.rows.info(path, case.name, "jacobian_batch", "jacobian_bytes_written_per_config", per_config, "count",
+                       note=f"6 × {dof} doubles × 8 bytes ({route} of the {dof} columns computed)", **keys)
+        case.rows.info(path, case.name, "jacobian_batch", "jacobian_write_time_per_config_at_bandwidth",
+                       per_config / bandwidth, "s", note="bytes written per configuration / the measured write "
+                       "bandwidth: the time the output alone costs", **keys)
+    case.once(("jacobian memory rows", path, frame), rows)
+    return (f"writes {per_config} bytes per configuration ({route} of {dof} columns non-zero), "
+            f"{per_config / bandwidth * 1e9:.3g} ns at the measured write bandwidth")
+
+
 # -- closed-form leg IK --------------------------------------------------------------------------------
 def _closed_form(case: RobotCase, target: Target):
     if case.closed_form:
         raise Unavailable(case.closed_form)
-    from .robot_models import closed_form_leg
-
-    path = case.fast(target.path)
-    constants = {foot: path.fast.analytic_batch.LegConstants.from_geometry(closed_form_leg(case.name, side))
-                 for side, foot in case.spec.feet.items()}
-    return path, constants
+    return case.fast(target.path)
 
 
 def analytic_rate(case: RobotCase, target: Target) -> Measured:
     """Exact closed-form solves per second, batched over the reachable targets of both feet."""
-    path, constants = _closed_form(case, target)
+    path = _closed_form(case, target)
     T, feet = case.reachable.targets, case.by_foot(case.reachable)
-    solve = lambda: [path.leg_ik(constants[foot], T[idx]) for foot, _, idx in feet]  # noqa: E731
+    solve = lambda: [path.leg_ik(foot, T[idx]) for foot, _, idx in feet]  # noqa: E731
     t = interleaved({"solve": solve}, max(1, case.sizes.repeats // 3))["solve"]
     return Measured(len(T) / t, note="the same branch order and pick as reference_impl.analytic; no FK check inside",
                     setting=str(len(T)), workload="reachable")
@@ -550,10 +553,10 @@ def analytic_round_trip(case: RobotCase, target: Target) -> Measured:
     """max position (m) / rotation (rad) error of FK(closed-form answer) against the target."""
     from reference_impl.batch import rotation_angle_batch
 
-    path, constants = _closed_form(case, target)
+    path = _closed_form(case, target)
     T, errors, success = case.reachable.targets, [], []
     for side, (foot, _, idx) in zip(case.spec.feet, case.by_foot(case.reachable)):
-        out = path.leg_ik(constants[foot], T[idx])
+        out = path.leg_ik(foot, T[idx])
         Q = np.tile(case.q0, (len(idx), 1))
         Q[:, [case.robot.joint_index(j) for j in case.spec.leg_joints[side]]] = out.q
         Tk = case.robot.forward_kinematics_batch(Q)[:, case.robot.link_index(foot)]
@@ -571,8 +574,8 @@ def analytic_round_trip(case: RobotCase, target: Target) -> Measured:
 
 def analytic_unreachable(case: RobotCase, target: Target) -> Measured:
     """Unreachable targets the closed form calls successes or reachable (must be none)."""
-    path, constants = _closed_form(case, target)
-    flags = [path.leg_ik(constants[foot], case.unreachable.targets[idx]) for foot, _, idx in case.by_foot(case.unreachable)]
+    path = _closed_form(case, target)
+    flags = [path.leg_ik(foot, case.unreachable.targets[idx]) for foot, _, idx in case.by_foot(case.unreachable)]
     wrong = sum(int(f.success.sum() + f.reachable.sum()) for f in flags)
     return Measured(float(wrong), note=f"{len(case.unreachable)} targets", setting=str(len(case.unreachable)),
                     workload="unreachable")
@@ -719,7 +722,187 @@ def lm_latency(case: RobotCase, target: Target) -> Measured:
                     start_policy="nominal")
 
 
-MEASURES = {f.__name__: f for f in (fk_deviation, jacobian_deviation, fk_batch, jacobian_batch, single_call,
+# -- the multi-start LM as the IK protocol calls it, and one target per call -----------------------------
+RESTART_METHOD = "lm_fallback_restarts"
+
+
+def _restart_adapter(case: RobotCase, target: Target):
+    _lm_path(case, target)
+    adapter = case.adapter(target.path)
+    if RESTART_METHOD not in adapter.ik_methods:
+        raise Unavailable(f"not supported: {target.path} offers no {RESTART_METHOD} on this robot")
+    return adapter
+
+
+def _restart_solves(case: RobotCase, target: Target, index: np.ndarray):
+    """(success, seconds) of the path's multi-start ik() on the reachable targets `index`, one
+    call per target from the nominal posture (the protocol's seeds: case.seed, the target index),
+    judged by bench.ik_protocol.judge at LM_TOL (stored per robot and sample)."""
+    from .ik_protocol import ToleranceProfile, judge as independent_check
+
+    def solve():
+        adapter = _restart_adapter(case, target)
+        T, frames = case.reachable.targets, case.reachable.frames
+        profile = ToleranceProfile("fast_targets", LM_TOL, LM_TOL)
+        answers = {}
+
+        def call(i):
+            settings = IKSettings(LM_TOL, LM_TOL, LM_MAX_ITER, IKSettings().time_limit, seed=case.seed,
+                                  target_index=int(i))
+            answers[i] = adapter.ik(T[i], frames[i], case.q0, settings, RESTART_METHOD)
+        times = alternating_calls({"path": call}, index)["path"]
+        success = np.array([case.robot is not None and "failure_kind" not in
+                            independent_check(case.robot, answers[i].q, frames[i], T[i], profile, 1e-6)
+                            for i in index])
+        return success, np.asarray(times, dtype=float)
+    return case.once(("restarts", target.path, len(index)), solve)
+
+
+def restart_success(case: RobotCase, target: Target) -> Measured:
+    """Success (%) of the multi-start LM (ik(), method lm_fallback_restarts) on every reachable
+    target, judged independently; the protocol's time limit per target."""
+    index = np.arange(case.sizes.configs)
+    success, times = _restart_solves(case, target, index)
+    return Measured(100 * success.mean(), note=f"{len(index)} reachable targets, one ik() call each, multi-start "
+                    f"(seeded restarts, time limit {IKSettings().time_limit:g} s); independent check at {LM_TOL:g}",
+                    setting=str(len(index)), workload="reachable", start_policy="nominal")
+
+
+def _fastest_peer(case: RobotCase, needed_success: float):
+    """(library, method, success, seconds, note) of the peer (a selected library other than the
+    suite's own) whose ik() reaches needed_success % on the sample with the lowest median time;
+    when none reaches it, the one of highest success (then fastest), said in the note."""
+    candidates = []
+    for name in case.libraries:
+        if name.startswith("reference"):
+            continue
+        try:
+            methods = case.adapter(name).ik_methods
+        except Unavailable:
+            continue
+        for method in methods:
+            success, times, _ = peer_solves(case, name, method)
+            candidates.append((name, method, 100 * success.mean(), float(np.median(times))))
+    if not candidates:
+        raise Unavailable("not measured: no peer with an IK among the selected libraries")
+    reaching = [c for c in candidates if c[2] >= needed_success]
+    if reaching:
+        best = min(reaching, key=lambda c: c[3])
+        note = f"fastest of the peers reaching {needed_success:g} %: {best[0]} {best[1]} ({best[2]:.1f} %)"
+    else:
+        best = max(candidates, key=lambda c: (c[2], -c[3]))
+        note = f"no peer reaches {needed_success:g} %; the one of highest success: {best[0]} {best[1]} ({best[2]:.1f} %)"
+    return best, note + f"; {len(candidates)} library/method pairs tried on {len(case.sample)} targets"
+
+
+def restart_time(case: RobotCase, target: Target) -> Measured:
+    """Median seconds per target of the multi-start LM's ik() on the peers' sample, against the
+    median ik() time of the fastest peer reaching options.peer_success % on the same targets."""
+    success, times = _restart_solves(case, target, case.sample)
+    (peer, method, peer_rate, peer_time), peer_note = _fastest_peer(case, float(target.options.get("peer_success",
+                                                                                                 99.0)))
+    return Measured(float(np.median(times)), peer_time,
+                    f"{len(case.sample)} targets, one ik() call each (multi-start), {100 * success.mean():.2f} % "
+                    "solved", f"{method}; " + peer_note, setting=str(len(case.sample)), workload="reachable",
+                    start_policy="nominal", peer_name=peer)
+
+
+def single_solve(case: RobotCase, target: Target) -> Measured:
+    """Median seconds of one SingleSolve.solve(T, q0, FALLBACK) call from Python on the peers'
+    sample (each call timed alone), every answer then checked by bench.ik_protocol.judge;
+    and the breakdown rows of where a call's time goes (single_solve_breakdown)."""
+    from .ik_protocol import ToleranceProfile, judge as independent_check
+
+    path = _lm_path(case, target)
+    if not path.numba:
+        raise Unavailable(f"not supported: {target.path} has no single-call solve")
+    T, frames = case.reachable.targets, case.reachable.frames
+    calls = [(np.ascontiguousarray(T[i]), path.adapter.single_solver(frames[i])) for i in case.sample]
+    q0 = np.ascontiguousarray(case.q0)
+    fallback = path.adapter.kernels.FALLBACK
+    for Ti, one in calls:
+        one.set_stopping(LM_TOL, LM_MAX_ITER)
+    answers, times, iterations = [], [], []
+    clock = time.perf_counter
+    for _ in range(2):  # the first round warms the caches; the second is kept
+        answers, times, iterations = [], [], []
+        for Ti, one in calls:
+            began = clock()
+            one.solve(Ti, q0, fallback)
+            times.append(clock() - began)
+            answers.append(one.q.copy())
+            iterations.append(one.iterations)
+    profile = ToleranceProfile("fast_targets", LM_TOL, LM_TOL)
+    checked = [ "failure_kind" not in independent_check(case.robot, q, frames[i], T[i], profile, 1e-6)
+               for q, i in zip(answers, case.sample)]
+    rate = 100 * float(np.mean(checked))
+    breakdown_rows(case, target, path, float(np.median(times)), float(np.mean(iterations)))
+    return Measured(float(np.median(times)), note=f"{len(case.sample)} targets, each call timed alone; "
+                    f"{rate:.2f} % pass the independent check; mean {np.mean(iterations):.1f} iterations",
+                    setting="1", workload="reachable", start_policy="nominal")
+
+
+def breakdown_rows(case: RobotCase, target: Target, path: FastPath, median_call: float, iterations: float) -> None:
+    """Where a SingleSolve call's time goes (rows `single_solve_breakdown_<part>`, once per robot):
+    the call itself, per iteration the FK and pose error, the Jacobian, the normal equations and
+    solve (each timed in a compiled loop), and the rest (the Python method, the verdict,
+    the loop's branches) = the median call − the parts × their counts."""
+    def rows():
+        i = case.sample[0]
+        parts = path.adapter.single_solve_breakdown(case.reachable.frames[i], case.reachable.targets[i], case.q0)
+        counts = {"call": 1.0, "fk_error": iterations + 1.0, "jacobian": iterations,
+                  "normal_equations_solve": iterations}
+        keys = dict(method="limits=fallback", setting="1", workload="reachable", start_policy="nominal")
+        for part, seconds in parts.items():
+            case.rows.info(target.path, case.name, "single_solve", f"single_solve_breakdown_{part}", seconds, "s",
+                           note=f"per occurrence; {counts[part]:.1f} per call (mean iterations {iterations:.1f})",
+                           **keys)
+        rest = median_call - sum(parts[p] * counts[p] for p in parts)
+        case.rows.info(target.path, case.name, "single_solve", "single_solve_breakdown_rest", rest, "s",
+                       note="median call − the parts × their counts: the Python method, the start, the verdict, "
+                            "the loop's branches", **keys)
+        case.rows.info(target.path, case.name, "single_solve", "single_solve_breakdown_median_call", median_call, "s",
+                       note="the median single-target call these parts add up to", **keys)
+    case.once(("breakdown", target.path), rows)
+
+
+def tracking_latency(case: RobotCase, target: Target) -> Measured:
+    """p99 latency per tick of the path on trajectory options.trajectory in tracking_summary.csv
+    (the tracking step's table), against the fastest peer's whose p99 position error is at least
+    the path's (the path's must be equal or lower); read, not measured here."""
+    from .results import read_table
+
+    path = None if case.out_dir is None else Path(case.out_dir) / "tracking_summary.csv"
+    if path is None or not path.is_file():
+        raise Unavailable("not measured: the tracking step did not run")
+    frame = read_table(path)
+    trajectory = target.options.get("trajectory", "walk")
+    rows = frame[(frame["robot"] == case.name) & (frame["workload"] == trajectory) & (frame["status"] == "ok")]
+
+    def best(part):
+        lat = part[part["metric"] == "latency_p99"].set_index(["library", "method", "setting"])["value"]
+        err = part[part["metric"] == "position_error_p99"].set_index(["library", "method", "setting"])["value"]
+        both = pd.DataFrame({"latency": lat, "error": err}).dropna()
+        return both
+    mine = best(rows[rows["library"] == target.path])
+    if mine.empty:
+        raise Unavailable(f"not measured: {target.path} has no {trajectory} rows in tracking_summary.csv")
+    key = mine["latency"].idxmin()
+    own_latency, own_error = mine.loc[key, "latency"], mine.loc[key, "error"]
+    peers = best(rows[~rows["library"].str.startswith("reference")])
+    eligible = peers[peers["error"] >= own_error]
+    if peers.empty:
+        raise Unavailable("not measured: no peer rows in tracking_summary.csv")
+    chosen = eligible if len(eligible) else peers
+    peer_key = chosen["latency"].idxmin()
+    note = ("" if len(eligible) else "NO peer has an error ≥ the path's: compared with the fastest peer anyway; ")
+    return Measured(float(own_latency), float(chosen.loc[peer_key, "latency"]),
+                    f"{'/'.join(map(str, key))} on {trajectory}: p99 position error {own_error:.3g} m", note +
+                    f"{'/'.join(map(str, peer_key))}: p99 position error {chosen.loc[peer_key, 'error']:.3g} m",
+                    setting=str(key[2]), workload=trajectory, peer_name=str(peer_key[0]))
+
+
+MEASURES = {f.__name__: f for f in (restart_success, restart_time, single_solve, tracking_latency, fk_deviation, jacobian_deviation, fk_batch, jacobian_batch, single_call,
                                       analytic_rate, analytic_round_trip, analytic_unreachable, lm_success, lm_time,
                                       lm_latency)}
 
@@ -767,6 +950,8 @@ def evaluate_robot(case: RobotCase, targets: list[Target], progress=None) -> Non
     for n, target in enumerate(targets):
         if progress is not None:
             progress(n, len(targets), target.id)
+        if target.robots and case.name not in target.robots:
+            continue
         judged = target.scope == "all" or case.legs_only
         try:
             measured = MEASURES[target.measure](case, target)
@@ -785,7 +970,8 @@ def selected_targets(targets: list[Target], libraries) -> tuple[list[Target], li
     from .adapters import ADAPTERS
 
     everything = set(ADAPTERS) <= set(libraries)
-    runs = lambda name: name in libraries or (name not in ADAPTERS and everything)  # noqa: E731
+    runs = lambda name: (name in libraries or name in CHOSEN_PEERS  # noqa: E731
+                         or (name not in ADAPTERS and everything))
     chosen = [t for t in targets if all(runs(name) for name in t.libraries)]
     return chosen, [t for t in targets if t not in chosen]
 
@@ -812,7 +998,8 @@ def evaluate_fast_targets(out_dir, robots, libraries, sizes: FastSizes = FastSiz
     started, rows = time.perf_counter(), Rows()
     with single_thread() as torch_threads:
         for i, robot in enumerate(robots):
-            case = RobotCase(robot, sizes, seed, rows, tables.get("rtb", {}).get("methods", ()), frames)
+            case = RobotCase(robot, sizes, seed, rows, tables.get("rtb", {}).get("methods", ()), frames, libraries,
+                             Path(out_dir))
             if i == 0 and compile_times and NUMBA in libraries:
                 print(f"[fast_targets] numba compile times in a fresh process ({robot})", file=stream, flush=True)
                 compile_rows(rows, case)

@@ -84,6 +84,11 @@ class PinocchioAdapter(Adapter):
     def _q(self, q) -> np.ndarray:
         return self.q_map.scatter(as_configuration(q, len(self.joint_names)), self.model.nq)
 
+    def native_inputs(self, Q) -> tuple:
+        """(pinocchio, model, data, Q (N, dof) in Pinocchio's q order): what a user's own loop of
+        pin calls takes (the benchmark's paired timings call pin directly with these)."""
+        return self.pin, self.model, self.data, np.ascontiguousarray(self.q_map.scatter(Q, self.model.nq))
+
     def frame_id(self, frame: str) -> int:
         if not isinstance(frame, str) or not self.model.existFrame(frame):
             raise unknown_frame(self.name, frame, self.spec.name)

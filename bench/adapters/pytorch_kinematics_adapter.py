@@ -112,6 +112,11 @@ class PytorchKinematicsAdapter(Adapter):
             raise unknown_frame(self.name, frame, self.spec.name)
         return frame
 
+    def native_inputs(self, Q) -> tuple:
+        """(torch, chain, Q (N, dof) as the chain's float64 tensor in its joint order): what a
+        user's own batched chain.forward_kinematics call takes."""
+        return self.torch, self.chain, self._tensor(self.q_map.scatter(Q, len(self.joint_names)))
+
     def _tensor(self, array: np.ndarray):
         return self.torch.as_tensor(np.ascontiguousarray(array), dtype=self.dtype, device=self.device)
 

@@ -334,6 +334,15 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
                          message=f"‖e‖ = {one.error_norm:.3g} after {one.starts} start(s)",
                          settings_used=self._restart_used(settings, one.starts, restarts))
 
+    def single_solve_breakdown(self, frame: str, target, q0) -> dict[str, float]:
+        """Seconds of the parts of one SingleSolve call toward target from q0: "call" (a kernel
+        of the same arguments that does nothing, from Python), and per LM iteration "fk_error",
+        "jacobian", "normal_equations_solve" (each repeated in a compiled loop)."""
+        one = self.single_solver(frame)
+        T, q = np.ascontiguousarray(target, dtype=float), np.ascontiguousarray(q0, dtype=float)
+        return {"call": self.kernels.call_overhead_seconds(one, T, q),
+                **self.kernels.probe_seconds(self.layout, frame, q, T)}
+
     def poses_batch(self, Q, out=None, links=None):
         return self.kernels.fk_batch(self.layout, Q, out=out, links=links)
 

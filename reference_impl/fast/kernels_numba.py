@@ -22,10 +22,10 @@ from .analytic_numba import leg_ik_batch
 from .fk_numba import (BLOCK, INLINE, JIT, PREFETCH_AHEAD, SINCOS_LIMIT, SingleCall, chain_poses, fk_batch,
                        jacobian_batch, jacobian_columns, model, prefetch_row, sincos, sincos_into)
 from .layout import Layout
-from .lm_numba import lm_batch_solve
-from .lm_single_numba import FALLBACK, INTERIOR, PLAIN, SingleSolve, valid_input
+from .lm_numba import PROBE_PARTS, lm_batch_solve, probe_seconds
+from .lm_single_numba import FALLBACK, INTERIOR, PLAIN, SingleSolve, call_overhead_seconds, valid_input
 
-__all__ = ["BLOCK", "FALLBACK", "INTERIOR", "PLAIN", "INLINE", "JIT", "PREFETCH_AHEAD", "SINCOS_LIMIT", "SingleCall", "SingleSolve", "chain_poses",
+__all__ = ["BLOCK", "FALLBACK", "INTERIOR", "PLAIN", "PROBE_PARTS", "call_overhead_seconds", "probe_seconds", "INLINE", "JIT", "PREFETCH_AHEAD", "SINCOS_LIMIT", "SingleCall", "SingleSolve", "chain_poses",
            "compile_all", "fk_batch", "jacobian_batch", "jacobian_columns", "leg_ik_batch", "lm_batch_solve", "model",
            "prefetch_row", "sincos", "sincos_into", "valid_input"]
 

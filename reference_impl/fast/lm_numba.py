@@ -221,3 +221,61 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
               plan.lower, plan.upper, plan.chain, plan.route, plan.target, *model(layout), layout.axis)
     return lm_batch.finish(layout, plan, Q, converged, iterations, error_norm)
 
+
+
+# -- where one LM iteration's time goes (the fast-path targets' breakdown rows) -------------------
+PROBE_PARTS = ("fk_error", "jacobian", "normal_equations_solve")
+
+
+@njit(**JIT)
+def lm_probe(part, reps, q0, Tt, W_E, w_bar, chain, route, target, parent, column, joint, aligned, sign, b, C0, C1,
+             C2, slide, axis):
+    """Repeat one part of an LM iteration at q0 `reps` times (time it from outside, over reps):
+    part 0, the FK of the chain and the pose error (_iterate_error); 1, the Jacobian columns
+    (jacobian_columns); 2, the normal equations, the damping and the k × k Cholesky solve.
+    Returns a number of the results, so that nothing is optimised away."""
+    dof, L, k = q0.shape[0], parent.shape[0], route.shape[0]
+    SC = np.zeros((3, 1, dof))
+    SC[2, 0, :] = q0
+    T, J = np.empty((1, L, 3, 4)), np.zeros((1, 6, dof))
+    e, We, WJ, E = np.empty(6), np.empty(6), np.empty((6, k)), np.empty((3, 3))
+    H, g = np.empty((k, k)), np.empty(k)
+    diagonal = True
+    for r in range(6):
+        for c in range(6):
+            if r != c and W_E[r, c] != 0.0:
+                diagonal = False
+    acc = _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b, C0, C1,
+                         C2, slide)
+    jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
+    for _ in range(reps):
+        if part == 0:
+            acc += _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b,
+                                  C0, C1, C2, slide)
+        elif part == 1:
+            jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
+            acc += J[0, 0, column[route[0]]]
+        else:
+            energy = _normal_equations(J, e, W_E, We, WJ, H, g, route, column, diagonal)
+            for m in range(k):
+                H[m, m] += energy + w_bar
+            _cholesky_solve(H, g, k)
+            acc += g[0]
+    return acc
+
+
+def probe_seconds(layout: Layout, link: str, q0, target, reps: int = 20_000) -> dict[str, float]:
+    """Seconds per repetition of each PROBE_PARTS part of an LM iteration at q0 toward target
+    (a compiled loop: no call overhead in it), for the default W_E and w̄."""
+    import time
+
+    plan = lm_batch.lm_plan(layout, link)
+    args = (np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(target, dtype=float), plan.W_E, plan.w_bar,
+            plan.chain, plan.route, plan.target, *model(layout), layout.axis)
+    times = {}
+    for part, name in enumerate(PROBE_PARTS):
+        lm_probe(part, 1, *args)  # compile / warm
+        began = time.perf_counter()
+        lm_probe(part, reps, *args)
+        times[name] = (time.perf_counter() - began) / reps
+    return times

@@ -224,3 +224,19 @@ def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits,
         return 2 * iterations + (1 if ok else 0)
 
     return kernel
+
+
+@njit(**JIT)
+def _empty_call(work, q0, T, mode):
+    """A kernel of SingleSolve's signature that does nothing: the dispatcher's cost of a call."""
+    return mode
+
+
+def call_overhead_seconds(one: SingleSolve, T, q0, calls: int = 20_000) -> float:
+    """Seconds per call, from a Python loop, of a kernel with SingleSolve's arguments that does
+    nothing (the cost of crossing from Python into compiled code with three arrays and a mode)."""
+    _empty_call(one.work, q0, T, 0)
+    began = time.perf_counter()
+    for _ in range(calls):
+        _empty_call(one.work, q0, T, 0)
+    return (time.perf_counter() - began) / calls
