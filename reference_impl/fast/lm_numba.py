@@ -264,9 +264,10 @@ def lm_probe(part, reps, q0, Tt, W_E, w_bar, chain, route, target, parent, colum
     return acc
 
 
-def probe_seconds(layout: Layout, link: str, q0, target, reps: int = 20_000) -> dict[str, float]:
+def probe_seconds(layout: Layout, link: str, q0, target, reps: int = 1000, rounds: int = 15) -> dict[str, float]:
     """Seconds per repetition of each PROBE_PARTS part of an LM iteration at q0 toward target
-    (a compiled loop: no call overhead in it), for the default W_E and w̄."""
+    (a compiled loop: no call overhead in it), for the default W_E and w̄: the fastest of
+    `rounds` short rounds of `reps` (a round the scheduler interrupts is slower, never faster)."""
     import time
 
     plan = lm_batch.lm_plan(layout, link)
@@ -275,7 +276,10 @@ def probe_seconds(layout: Layout, link: str, q0, target, reps: int = 20_000) -> 
     times = {}
     for part, name in enumerate(PROBE_PARTS):
         lm_probe(part, 1, *args)  # compile / warm
-        began = time.perf_counter()
-        lm_probe(part, reps, *args)
-        times[name] = (time.perf_counter() - began) / reps
+        best = np.inf
+        for _ in range(rounds):
+            began = time.perf_counter()
+            lm_probe(part, reps, *args)
+            best = min(best, time.perf_counter() - began)
+        times[name] = best / reps
     return times

@@ -232,11 +232,15 @@ def _empty_call(work, q0, T, mode):
     return mode
 
 
-def call_overhead_seconds(one: SingleSolve, T, q0, calls: int = 20_000) -> float:
+def call_overhead_seconds(one: SingleSolve, T, q0, calls: int = 1000, rounds: int = 15) -> float:
     """Seconds per call, from a Python loop, of a kernel with SingleSolve's arguments that does
-    nothing (the cost of crossing from Python into compiled code with three arrays and a mode)."""
+    nothing (the cost of crossing from Python into compiled code with three arrays and a mode):
+    the fastest of `rounds` rounds of `calls`."""
     _empty_call(one.work, q0, T, 0)
-    began = time.perf_counter()
-    for _ in range(calls):
-        _empty_call(one.work, q0, T, 0)
-    return (time.perf_counter() - began) / calls
+    best = np.inf
+    for _ in range(rounds):
+        began = time.perf_counter()
+        for _ in range(calls):
+            _empty_call(one.work, q0, T, 0)
+        best = min(best, time.perf_counter() - began)
+    return best / calls
