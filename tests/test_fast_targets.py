@@ -5,6 +5,7 @@ Tiny sizes only: correctness of the rows, never the timings' values."""
 
 import io
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -59,7 +60,8 @@ def test_thresholds_table_loads_and_names_known_measures_and_libraries():
     assert len({t.id for t in targets}) == len(targets) > 20
     for target in targets:
         assert target.measure in ft.MEASURES and target.direction in ("<=", ">=")
-        assert target.path in ADAPTERS and (not target.peer or target.peer in ADAPTERS or target.peer == RTB)
+        assert target.path in ADAPTERS and (not target.peer or target.peer in ADAPTERS or target.peer == RTB
+                                            or target.peer in ft.CHOSEN_PEERS)
     assert "lm_sugihara" in tables["rtb"]["methods"]
     assert {t.options.get("peer_method") for t in targets if t.peer == RTB} == {"lm_sugihara", "best"}
 
@@ -169,7 +171,13 @@ def test_every_target_row_is_judged_from_its_measurements(op3_run):
     out, frame, _ = op3_run
     targets = ft.load_targets()[0]
     chosen, _ = ft.selected_targets(targets, ["reference_fast_numba", "pinocchio"])
-    assert assert_judged_from_measurements(read_table(out / "fast_targets.csv"), targets) == len(chosen)
+    on_op3 = [t for t in chosen if not t.robots or "op3" in t.robots]  # a target of other robots has no rows
+    table = read_table(out / "fast_targets.csv")
+    values = table[table["metric"].str.endswith(":value")]
+    assert sorted(values["metric"].str.removesuffix(":value")) == sorted(t.id for t in on_op3)
+    not_run = values[values["status"] != "ok"]
+    assert list(not_run["status"]) == ["not measured: the tracking step did not run"]
+    assert assert_judged_from_measurements(table, targets) == len(on_op3) - len(not_run)
 
 
 def test_every_link_fk_has_bytes_and_bandwidth_rows(op3_run):
@@ -318,3 +326,41 @@ def test_frames_asked_for_join_the_soles():
     """--frames: the selected-frames targets compute the soles and the asked links this robot has."""
     case = ft.RobotCase("op3", TINY, SEED, ft.Rows(), (), frames=("l_knee_link", "a_link_op3_lacks"))
     assert case.soles == ["l_leg_end", "r_leg_end", "l_knee_link"]
+
+
+def test_multi_start_and_single_solve_targets_with_their_breakdown(op3_run):
+    """The multi-start LM's success and time against the fastest peer (its rows name the peer),
+    the single-solve latency and the rows of where its time goes, which add up to the call."""
+    out, frame, _ = op3_run
+    success = parts(frame, "op3", "restart_success_numba")
+    assert success["value"]["unit"] == "%" and 0 <= success["value"]["value"] <= 100
+    time_rows = parts(frame, "op3", "restart_time_numba_vs_fastest_peer")
+    assert time_rows["peer_value"]["library"] == "pinocchio"  # the only peer selected
+    latency = parts(frame, "op3", "single_solve_latency_op3")["value"]
+    assert 0 < latency["value"] < 1e-2 and "pass the independent check" in latency["note"]
+    breakdown = frame[frame["metric"].str.startswith("single_solve_breakdown_")].set_index("metric")["value"]
+    assert set(breakdown.index) == {f"single_solve_breakdown_{p}" for p in
+                                    ("call", "fk_error", "jacobian", "normal_equations_solve", "rest", "median_call")}
+    assert (breakdown.drop("single_solve_breakdown_rest") > 0).all()
+    assert breakdown["single_solve_breakdown_median_call"] == latency["value"]
+
+
+def test_tracking_target_reads_the_tracking_table(tmp_path):
+    """With tracking_summary.csv present: the path's best p99 latency against the fastest peer
+    whose error is at least the path's (a faster peer with a lower error is not the one)."""
+    from bench.results import summary_frame, summary_row, write_summary
+
+    def rows(library, latency, error):
+        keys = dict(library=library, library_version="", robot="op3", operation="tracking", method="m",
+                    setting="warm", workload="walk")
+        return [summary_row(**keys, metric="latency_p99", value=latency, unit="s"),
+                summary_row(**keys, metric="position_error_p99", value=error, unit="m")]
+    table = rows("reference_fast_numba", 1e-5, 1e-6) + rows("pink", 5e-4, 1e-4) + rows("mink", 1e-4, 1e-7)
+    write_summary(summary_frame(table), tmp_path / "tracking_summary.csv", {"step": "test"})
+    case = SimpleNamespace(out_dir=tmp_path, name="op3")
+    target = next(t for t in ft.load_targets()[0] if t.measure == "tracking_latency")
+    measured = ft.tracking_latency(case, target)
+    assert (measured.value, measured.peer_value, measured.peer_name) == (1e-5, 5e-4, "pink")  # mink's error is lower
+    case.out_dir = tmp_path / "nothing"
+    with pytest.raises(ft.Unavailable, match="the tracking step did not run"):
+        ft.tracking_latency(case, target)

@@ -236,3 +236,92 @@ def test_interior_start_moves_only_starts_outside_the_band():
     np.testing.assert_array_equal(q, [0.3, 5.0, 1e-3])
     q = ik_limits.interior_start(np.array([2.0, -7.0, 0.5]), lower, upper)
     np.testing.assert_array_equal(q, [1.0 - 2e-3, -7.0, 0.5])
+
+
+# -- multi-start (ik_limits.Restarts) ---------------------------------------------------------------
+def test_restart_starts_are_seeded_by_seed_and_index_and_inside_the_limits():
+    lower, upper = np.array([-1.0, 0.0, -np.inf]), np.array([1.0, 0.5, np.inf])
+    restarts = ik_limits.Restarts(max_starts=40, chunk=16)
+    first = np.array(list(restarts.starts(lower, upper, seed=3, index=5)))
+    assert first.shape == (39, 3)  # max_starts counts the caller's first start
+    assert np.array_equal(first, np.array(list(restarts.starts(lower, upper, seed=3, index=5))))
+    assert not np.array_equal(first, np.array(list(restarts.starts(lower, upper, seed=3, index=6))))
+    bounded_lo, bounded_hi = np.array([-1.0, 0.0, -np.pi]), np.array([1.0, 0.5, np.pi])
+    assert ((first >= bounded_lo) & (first <= bounded_hi)).all()
+
+
+class _Result:
+    def __init__(self, q, success):
+        self.q, self.success = q, success
+
+
+def test_solve_with_restarts_stops_at_the_first_success_or_the_starts_limit():
+    seen = []
+
+    def succeeds_third(q):
+        seen.append(q.copy())
+        return _Result(q, len(seen) == 3)
+    q0 = np.array([0.1, 0.2, 0.3])
+    result, used = ik_limits.solve_with_restarts(succeeds_third, q0, [0, 2], np.array([-1.0, -1.0]),
+                                                 np.array([1.0, 1.0]), seed=1, index=2, time_limit=10.0)
+    assert used == 3 and result.success and np.array_equal(seen[0], q0)
+    assert all(s[1] == 0.2 for s in seen)  # only the route columns are drawn
+    result, used = ik_limits.solve_with_restarts(lambda q: _Result(q, False), q0, [0], np.array([-1.0]),
+                                                 np.array([1.0]), seed=1, index=2, time_limit=10.0,
+                                                 restarts=ik_limits.Restarts(max_starts=7))
+    assert used == 7 and not result.success
+
+
+def test_solve_with_restarts_stops_at_the_time_limit():
+    import time
+
+    def slow_failure(q):
+        time.sleep(0.01)
+        return _Result(q, False)
+    began = time.perf_counter()
+    _, used = ik_limits.solve_with_restarts(slow_failure, np.zeros(1), [0], np.array([-1.0]), np.array([1.0]),
+                                            seed=0, index=0, time_limit=0.035)
+    assert 3 <= used <= 5 and time.perf_counter() - began < 0.2
+
+
+def test_numpy_restart_method_is_multi_start_reproducible_and_solves_what_one_start_misses():
+    from bench.adapters import open_adapter
+    from bench.adapters.base import IKSettings
+    from bench.ik_protocol import is_multi_start
+
+    adapter, why = open_adapter("reference_fast_numpy", OP3)
+    assert not why and "lm_fallback_restarts" in adapter.multi_start_methods
+    assert "lm_fallback_restarts" in adapter.ik_methods and "lm_fallback_restarts" not in adapter.ik_batch_methods
+    assert is_multi_start("reference_fast_numpy", "lm_fallback_restarts") and not is_multi_start(
+        "reference_fast_numpy", "lm_fallback")
+    foot = FEET[0]
+    target = ROBOT.forward_kinematics_batch(np.full((1, LAYOUT.dof), 0.3))[0, ROBOT.link_index(foot)]
+    far = np.full(LAYOUT.dof, 0.0)
+    lower, upper = ROBOT.joint_limits
+    far[LAYOUT.route_columns(foot)] = upper[LAYOUT.route_columns(foot)] - 1e-3  # pressed against the limits
+    settings = IKSettings(1e-10, 1e-10, max_iter=3, time_limit=5.0, seed=11, target_index=4)  # 3 iterations a start
+    one = adapter.ik(target, foot, far, settings, "lm_fallback")
+    multi = adapter.ik(target, foot, far, settings, "lm_fallback_restarts")
+    again = adapter.ik(target, foot, far, settings, "lm_fallback_restarts")
+    assert not one.library_success
+    assert np.array_equal(multi.q, again.q) and "start(s)" in multi.message
+    assert "multi-start" in multi.settings_used
+
+
+@pytest.mark.end_to_end
+def test_single_solve_equals_the_batched_lm_one_target_per_call(nb, sample):
+    """SingleSolve (one compiled call per target) gives lm_batch_solve's iterates and verdicts."""
+    targets, starts = sample
+    for foot in FEET[:1]:
+        T, Q0 = targets[foot][:20], starts[:20]
+        one = nb.SingleSolve(LAYOUT, foot, tol=1e-10, max_iter=100)
+        for mode, limits in ((nb.PLAIN, None), (nb.INTERIOR, INTERIOR), (nb.FALLBACK, FALLBACK)):
+            batch = nb.lm_batch_solve(LAYOUT, foot, T, Q0, tol=1e-10, max_iter=100, limits=limits)
+            for t in range(len(T)):
+                ok = one.solve(np.ascontiguousarray(T[t]), np.ascontiguousarray(Q0[t]), mode)
+                assert ok == batch.success[t] and one.iterations == batch.iterations[t]
+                assert np.abs(one.q - batch.q[t]).max() <= TOL
+        assert not nb.valid_input(np.diag([1.0, 1.0, -1.0, 1.0]), Q0[0], 1e-9)  # a reflection
+        assert nb.valid_input(np.ascontiguousarray(T[0]), np.ascontiguousarray(Q0[0]), 1e-9)
+        with pytest.raises(ValueError, match="4×4"):
+            one.solve(np.eye(3), Q0[0])
