@@ -11,13 +11,16 @@ tested for equality with that code (tests/test_fast.py).
     nb = numba_kernels()                            # FastPathUnavailable without numba
     p, R = nb.fk_batch(layout, Q); J = nb.jacobian_batch(layout, Q, "l_leg_end")
     one = nb.SingleCall(layout, "l_leg_end"); one.fk_into(q); one.jacobian_into(q)
+    lm = nb.SingleSolve(layout, "l_leg_end"); ok = lm.solve(T, q0, nb.FALLBACK); lm.q
 
 Modules:
   layout          Layout: per-link arrays (parent, b, C0 = R̄(I+K²), C1 = R̄K, C2 = R̄K², ...)
   fk_numpy        batched FK and Jacobians, numpy, structure-of-arrays
   analytic_batch  batched closed-form leg IK (analytic.py's formulas, one branch at a time)
   lm_batch        batched Levenberg-Marquardt (ik.py's "lm", ik_limits' policies), numpy
-  kernels_numba   optional compiled kernels of all of the above (numba, single thread)
+  kernels_numba   optional compiled kernels of all of the above (numba, single thread), one
+                  namespace over fk_numba, analytic_numba, lm_numba and lm_single_numba
+                  (SingleSolve: one LM target per compiled call)
 """
 
 from . import analytic_batch, fk_numpy, lm_batch
