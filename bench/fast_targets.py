@@ -836,9 +836,10 @@ def single_solve(case: RobotCase, target: Target) -> Measured:
     checked = [ "failure_kind" not in independent_check(case.robot, q, frames[i], T[i], profile, 1e-6)
                for q, i in zip(answers, case.sample)]
     rate = 100 * float(np.mean(checked))
-    breakdown_rows(case, target, path, float(np.median(times)), float(np.mean(iterations)))
+    breakdown_rows(case, target, path, float(np.median(times)), float(np.median(iterations)))
     return Measured(float(np.median(times)), note=f"{len(case.sample)} targets, each call timed alone; "
-                    f"{rate:.2f} % pass the independent check; mean {np.mean(iterations):.1f} iterations",
+                    f"{rate:.2f} % pass the independent check; median {np.median(iterations):g} iterations "
+                    f"(both runs of the fallback counted)",
                     setting="1", workload="reachable", start_policy="nominal")
 
 
@@ -846,16 +847,16 @@ def breakdown_rows(case: RobotCase, target: Target, path: FastPath, median_call:
     """Where a SingleSolve call's time goes (rows `single_solve_breakdown_<part>`, once per robot):
     the call itself, per iteration the FK and pose error, the Jacobian, the normal equations and
     solve (each timed in a compiled loop), and the rest (the Python method, the verdict,
-    the loop's branches) = the median call − the parts × their counts."""
+    the loop's branches) = the median call − the parts × their counts at the median iterations."""
     def rows():
         i = case.sample[0]
         parts = path.adapter.single_solve_breakdown(case.reachable.frames[i], case.reachable.targets[i], case.q0)
         counts = {"call": 1.0, "fk_error": iterations + 1.0, "jacobian": iterations,
-                  "normal_equations_solve": iterations}
+                  "normal_equations_solve": iterations}  # the median call's: the median iterations
         keys = dict(method="limits=fallback", setting="1", workload="reachable", start_policy="nominal")
         for part, seconds in parts.items():
             case.rows.info(target.path, case.name, "single_solve", f"single_solve_breakdown_{part}", seconds, "s",
-                           note=f"per occurrence; {counts[part]:.1f} per call (mean iterations {iterations:.1f})",
+                           note=f"per occurrence; {counts[part]:g} per call (median iterations {iterations:g})",
                            **keys)
         rest = median_call - sum(parts[p] * counts[p] for p in parts)
         case.rows.info(target.path, case.name, "single_solve", "single_solve_breakdown_rest", rest, "s",

@@ -9,6 +9,7 @@ No timing assertions (the timings are bench/fast_targets.py's).
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 import warnings
 
 import numpy as np
@@ -407,8 +408,10 @@ def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
         request.getfixturevalue("nb")
     adapter = (ReferenceFastNumbaAdapter if path == "numba" else ReferenceFastNumpyAdapter)(OP3)
     reference = ReferenceAdapter(OP3)
-    assert adapter.capabilities.batched and set(adapter.ik_methods) == {"lm", "lm_interior", "lm_fallback", "analytic"}
-    assert adapter.ik_batch_methods == adapter.ik_methods
+    assert adapter.capabilities.batched and set(adapter.ik_methods) == {"lm", "lm_interior", "lm_fallback",
+                                                                        "lm_fallback_restarts", "analytic"}
+    assert adapter.multi_start_methods == ("lm_fallback_restarts",)  # one target per call: not a batch method
+    assert adapter.ik_batch_methods == tuple(m for m in adapter.ik_methods if m not in adapter.multi_start_methods)
     Q = random_q(20, seed=16)
     frames = ["l_leg_end", "r_leg_end", "body_link"]
     expected = np.stack([reference.fk(q, frames) for q in Q])
@@ -438,3 +441,10 @@ def test_adapters_agree_with_the_reference_adapter(path, lm_sample, request):
             ref = solve_ik(robot, "l_leg_end", target, method="lm", q0=q0, limits=limits, tol=1e-10)
             assert outcome.library_success == ref.success and outcome.iterations == ref.iterations
             np.testing.assert_allclose(outcome.q, robot.joint_angles(), rtol=0, atol=1e-9)
+    # the multi-start method's first start is lm_fallback's solve: where that succeeds, the same answer
+    for n, (outcome, target) in enumerate(zip(adapter.ik_batch(T[:6], "l_leg_end", q0, settings, "lm_fallback"),
+                                              T[:6])):
+        multi = adapter.ik(target, "l_leg_end", q0, replace(settings, target_index=n), "lm_fallback_restarts")
+        if outcome.library_success:
+            assert multi.library_success and "after 1 start(s)" in multi.message
+            np.testing.assert_allclose(multi.q, outcome.q, rtol=0, atol=1e-12)

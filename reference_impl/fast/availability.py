@@ -17,6 +17,7 @@ def numba_kernels():
     any other import error is a bug and propagates as it is.
     """
     try:
+        importlib.import_module("numba")  # first: the kernel modules may already be imported
         return importlib.import_module(".kernels_numba", __package__)
     except ModuleNotFoundError as exc:
         if exc.name is not None and exc.name.split(".")[0] in ("numba", "llvmlite"):

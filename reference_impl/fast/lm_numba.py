@@ -24,28 +24,30 @@ _faded_bias = njit(**INLINE)(ik_limits.faded_bias)
 
 @njit(**INLINE)
 def _cholesky_solve(H, g, k):
-    """Solve H x = g in place (g ← x) for the symmetric positive definite k × k H (H is overwritten)."""
+    """Solve H x = g in place (g ← x) for the symmetric positive definite k × k H = L Lᵀ
+    (its lower triangle read; overwritten by L, with 1 / L_ii on the diagonal: one division
+    per column, multiplications in the two triangular solves)."""
     for col in range(k):
         d = H[col, col]
         for m in range(col):
             d -= H[col, m] * H[col, m]
-        d = math.sqrt(d)
-        H[col, col] = d
+        inv = 1.0 / math.sqrt(d)
+        H[col, col] = inv
         for row in range(col + 1, k):
             v = H[row, col]
             for m in range(col):
                 v -= H[row, m] * H[col, m]
-            H[row, col] = v / d
+            H[row, col] = v * inv
     for row in range(k):  # L y = g
         v = g[row]
         for m in range(row):
             v -= H[row, m] * g[m]
-        g[row] = v / H[row, row]
+        g[row] = v * H[row, row]
     for row in range(k - 1, -1, -1):  # Lᵀ x = y
         v = g[row]
         for m in range(row + 1, k):
             v -= H[m, row] * g[m]
-        g[row] = v / H[row, row]
+        g[row] = v * H[row, row]
 
 
 @njit(**INLINE)
