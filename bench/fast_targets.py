@@ -39,6 +39,14 @@ Measurement (bench/timing/paired.py, the garbage collector off):
     judged by the suite's independent check (bench.ik_protocol.judge) at the LM's tolerance.
   * numba's first-call compile times are measured in a fresh process (compiled once per
     process, never inside a timing).
+  * The multi-start LM (lm_fallback_restarts) is called as the IK protocol calls it: ik(), one
+    target per call, the protocol's seeds; its time is compared with the fastest peer that
+    reaches options.peer_success % on the same targets (peer "fastest_peer": the rows name it).
+  * The single-target latency is one SingleSolve.solve call from Python, each call timed
+    alone, the answers checked afterwards; its breakdown rows (single_solve_breakdown_*) say
+    where the time goes (docs/fast_paths.md).
+  * The tracking target reads tracking_summary.csv of the same results folder (the tracking
+    step's); without it, its row says "not measured: the tracking step did not run".
 """
 
 from __future__ import annotations
