@@ -330,7 +330,7 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
         one.set_stopping(min(settings.position_tol, settings.rotation_tol), settings.max_iter)
         ok = one.solve_restarts(target, q0, settings.seed, settings.target_index,
                                 settings.time_limit, restarts, mode=self.kernels.FALLBACK)
-        return IKOutcome(q=one.q.copy(), library_success=ok, iterations=one.iterations,
+        return IKOutcome(q=one.q.copy(), library_success=ok, iterations=one.total_iterations,
                          message=f"‖e‖ = {one.error_norm:.3g} after {one.starts} start(s)",
                          settings_used=self._restart_used(settings, one.starts, restarts))
 

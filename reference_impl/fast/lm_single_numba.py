@@ -93,8 +93,8 @@ class SingleSolve:
             self._offsets[name] = (at, at + size)
             at += size
         self.q = self._view("SC")[2 * dof:]  # the answer (full configuration), a view of the work buffer
-        self.error_norm = 0.0
-        self.iterations = 0
+        self.starts, self.total_iterations = 0, 0  # of the last solve_restarts: starts used, their iterations
+        self._code = 0  # the last call's 2·iterations + success (read by the properties below)
         self.set_stopping(tol, max_iter)
         self._kernel = _solve_kernel(layout, link, self.interior, self._offsets)
         self._call = None
@@ -114,16 +114,24 @@ class SingleSolve:
         (both runs in FALLBACK); self.error_norm is ‖e‖ at the last iterate."""
         if T.shape != (4, 4):
             raise ValueError(f"T must be a 4×4 pose, got shape {T.shape}")
-        code = self._kernel(self.work, q0, T, mode)
-        self.iterations = code >> 1
-        self.error_norm = self.work[2]
-        return bool(code & 1)
+        code = self._code = self._kernel(self.work, q0, T, mode)
+        return code & 1 == 1
+
+    @property
+    def iterations(self) -> int:
+        """Iterations of the last solve call (both runs in FALLBACK)."""
+        return self._code >> 1
+
+    @property
+    def error_norm(self) -> float:
+        """‖e‖ at the last iterate of the last run."""
+        return float(self.work[2])
 
     def solve_restarts(self, T, q0, seed: int, index: int, time_limit: float,
                        restarts: ik_limits.Restarts = ik_limits.Restarts(), mode: int = FALLBACK) -> bool:
         """solve(T, q0, mode), then from restarts' seeded random starts (seed, index) until a
         success, time_limit seconds from the call, or restarts.max_starts starts;
-        self.starts: the starts used, self.iterations: their total iterations."""
+        self.starts: the starts used, self.total_iterations: their iterations."""
         began = time.perf_counter()
         ok = self.solve(T, q0, mode)
         total, self.starts = self.iterations, 1
@@ -137,7 +145,7 @@ class SingleSolve:
                 total, self.starts = total + self.iterations, self.starts + 1
                 if ok:
                     break
-        self.iterations = total
+        self.total_iterations = total
         return ok
 
 
