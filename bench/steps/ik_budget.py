@@ -194,25 +194,27 @@ def run_step(ctx) -> list[Path]:
 # -- the report's section and figure ---------------------------------------------------------
 def figure(frame: pd.DataFrame, robot: str, profile: str, policy: str = "nominal"):
     """Success (%) against budget (log x), one line per library/method (dashed: multi-start)."""
-    from ..plots import _time_axis, library_colors, plt
+    from ..plots import MARKERS, _time_axis, library_colors, plt
 
     rows = frame[(frame["robot"] == robot) & (frame["setting"] == profile) & (frame["start_policy"] == policy)
                  & frame["metric"].str.startswith("solved_within_")]
     if rows.empty:
         return None
     colors = library_colors(sorted(rows["library"].unique()))
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, ax = plt.subplots(figsize=(7.5, 4.2))
+    methods = sorted(rows["method"].unique())  # a method keeps its marker across libraries
     for (library, method), group in rows.groupby(["library", "method"], sort=True):
         budgets = group["metric"].str.removeprefix("solved_within_").str.removesuffix("ms").astype(float) / 1e3
         multi = group["note"].str.startswith("multi-start").any()
-        ax.plot(budgets, group["value"], marker="o", linestyle="--" if multi else "-", color=colors[library],
+        ax.plot(budgets, group["value"], marker=MARKERS[methods.index(method) % len(MARKERS)],
+                linestyle="--" if multi else "-", color=colors[library], alpha=0.85,
                 label=f"{library} {method}" + (" (multi-start)" if multi else ""))
     _time_axis(ax, "x", [b / 1e3 for b in load_config()["budgets_ms"]])
     ax.set_xlabel("time budget per target")
     ax.set_ylabel("reachable targets solved (%)")
     ax.set_ylim(-2, 102)
     ax.set_title(f"{robot}: success against budget ({profile}, {policy} start)")
-    ax.legend(fontsize=6, loc="lower right")
+    ax.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.02, 1.0))
     return fig
 
 
