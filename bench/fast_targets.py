@@ -816,8 +816,9 @@ def restart_time(case: RobotCase, target: Target) -> Measured:
 
 
 def single_solve(case: RobotCase, target: Target) -> Measured:
-    """Median seconds of one SingleSolve.solve(T, q0, FALLBACK) call from Python on the peers'
-    sample (each call timed alone), every answer then checked by bench.ik_protocol.judge;
+    """Median over the peers' sample of one SingleSolve.solve(T, q0, FALLBACK) call from Python
+    (each call timed alone, the fastest of 5 rounds per target), every answer then checked by
+    bench.ik_protocol.judge;
     and the breakdown rows of where a call's time goes (single_solve_breakdown)."""
     from .ik_protocol import ToleranceProfile, judge as independent_check
 
@@ -830,23 +831,24 @@ def single_solve(case: RobotCase, target: Target) -> Measured:
     fallback = path.adapter.kernels.FALLBACK
     for Ti, one in calls:
         one.set_stopping(LM_TOL, LM_MAX_ITER)
-    answers, times, iterations = [], [], []
-    clock = time.perf_counter
-    for _ in range(2):  # the first round warms the caches; the second is kept
-        answers, times, iterations = [], [], []
-        for Ti, one in calls:
+    clock, rounds = time.perf_counter, 5
+    times = np.full((rounds, len(calls)), np.inf)
+    for r in range(rounds):  # every target's call `rounds` times, round after round; its fastest is kept
+        answers, iterations = [], []
+        for n, (Ti, one) in enumerate(calls):
             began = clock()
             one.solve(Ti, q0, fallback)
-            times.append(clock() - began)
+            times[r, n] = clock() - began
             answers.append(one.q.copy())
             iterations.append(one.iterations)
+    times = times.min(axis=0)  # a call the scheduler interrupted is slower, never faster
     profile = ToleranceProfile("fast_targets", LM_TOL, LM_TOL)
-    checked = [ "failure_kind" not in independent_check(case.robot, q, frames[i], T[i], profile, 1e-6)
+    checked = ["failure_kind" not in independent_check(case.robot, q, frames[i], T[i], profile, 1e-6)
                for q, i in zip(answers, case.sample)]
     rate = 100 * float(np.mean(checked))
     breakdown_rows(case, target, path, float(np.median(times)), float(np.median(iterations)))
-    return Measured(float(np.median(times)), note=f"{len(case.sample)} targets, each call timed alone; "
-                    f"{rate:.2f} % pass the independent check; median {np.median(iterations):g} iterations "
+    return Measured(float(np.median(times)), note=f"{len(case.sample)} targets, each call timed alone (fastest "
+                    f"of {rounds} rounds); {rate:.2f} % pass the independent check; median {np.median(iterations):g} iterations "
                     f"(both runs of the fallback counted)",
                     setting="1", workload="reachable", start_policy="nominal")
 
