@@ -36,7 +36,7 @@ STEP_SECTIONS = (
 EXTRA_SECTIONS = (
     "bench.report.scaling:report_section",
     "bench.steps.lecture:report_section",
-    "bench.fast_targets:report_section",
+    "bench.steps.fast_targets:report_section",
 )
 MULTI_START_FILE = Path(__file__).with_name("multi_start.toml")
 MULTI_START_NOTE = "multi-start"  # an ik_summary row whose note holds this marks its method multi-start

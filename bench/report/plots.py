@@ -74,7 +74,7 @@ def seconds_label(seconds: float, _pos=None) -> str:
     return ""  # pragma: no cover
 
 
-def _time_axis(ax, axis: str, values) -> None:
+def time_axis(ax, axis: str, values) -> None:
     """Log time axis over whole decades (at least two labelled ticks) with unit labels."""
     values = np.asarray([v for v in values if np.isfinite(v) and v > 0], dtype=float)
     scale = ax.xaxis if axis == "x" else ax.yaxis
@@ -197,7 +197,7 @@ def ik_methods_figure(summary: pd.DataFrame, robot: str, profile: str, colors: d
 
 
 def _style_ik_axes(ax, times) -> None:
-    _time_axis(ax, "x", times)
+    time_axis(ax, "x", times)
     ax.set_ylim(-5, 105)
     ax.set_xlabel("median time per solve (log scale)")
     ax.set_ylabel("success [%]")
@@ -250,7 +250,7 @@ def timing_batch_figure(timing: pd.DataFrame, robot: str, colors: dict):
         ax.set(xlabel="batch size N (configurations per call)", title=f"{robot}: {title}")
         ax.grid(True, which="major", alpha=0.35)
         ax.text(0.02, 0.03, "lower is better", transform=ax.transAxes, fontsize=8, color="0.35")
-    _time_axis(axes[0], "y", rows["value"])
+    time_axis(axes[0], "y", rows["value"])
     axes[0].set_ylabel("median time per configuration (log scale)")
     libraries = [lib for lib in colors if lib in set(rows["library"])]
     handles = [Line2D([], [], color=colors[lib], marker=library_marker(lib, colors), label=lib) for lib in libraries]
