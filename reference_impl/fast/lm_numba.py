@@ -112,18 +112,16 @@ def _normal_equations(J, e, W, We, WJ, H, g, route, column, diagonal):
     return energy
 
 
-@njit(**INLINE)  # inlined (at most 30 arguments: numba inlines no call of more)
-def lm_loop(scratch, Tt, W_E, w_bar, tol, max_iter, interior, constants, lower, upper, chain, route, target,
-            parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
+@njit(**JIT)  # called, not inlined: numba cannot inline a function of this many arguments
+def lm_loop(SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl, Tt, W_E, w_bar, tol, max_iter, interior, mu0, mu_min,
+            bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain, route, target, parent,
+            column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
     """ik.solve_ik's loop for one target from q = SC[2, 0] (left holding the last iterate);
     returns (converged, iterations, ‖e‖ at the last iterate). interior False: ik.lm_step;
     True: ik_limits.lm_interior_step (an InteriorLimits): the rotation weights × ρ_k, damping
     c·E_k + w̄_k (w̄_k = w̄·min(1, √E_k / ε), ε = bias_fade; ε = 0 keeps w̄), the barrier
     terms while μ_k ≥ μ_min, each joint at most τ of the way to its limit (the start
-    already inside the limits). scratch: the arrays (SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl)
-    of _lm_batch; constants: (μ_0, μ_min, ε, ρ_0, γ, β, c, τ); the rest: the layout."""
-    SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl = scratch
-    mu0, mu_min, bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau = constants
+    already inside the limits). The rest: scratch (see _lm_batch) and the layout."""
     k = route.shape[0]
     q = SC[2]
     rho, mu = rot0, mu0
@@ -192,12 +190,11 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, ma
     T, J = np.empty((1, L, 3, 4)), np.zeros((1, 6, dof))
     e, We, WJ, W, sw = np.empty(6), np.empty(6), np.empty((6, k)), W_E.copy(), np.ones(6)
     H, g, E, du, dl = np.empty((k, k)), np.empty(k), np.empty((3, 3)), np.empty(k), np.empty(k)
-    scratch = (SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl)
-    constants = (mu0, mu_min, bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau)
     for t in range(Q.shape[0]):
         SC[2, 0, :] = Q[t]
         converged[t], iterations[t], error_norm[t] = lm_loop(
-            scratch, targets[t], W_E, w_bar, tol, max_iter, interior, constants, lower, upper, chain, route, target,
+            SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl, targets[t], W_E, w_bar, tol, max_iter, interior, mu0,
+            mu_min, bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain, route, target,
             parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis)
         Q[t] = SC[2, 0]
 

@@ -160,7 +160,6 @@ def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits,
     mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link, interior)
     rot0, rot_growth, mu_decay = interior.rot0, interior.rot_growth, interior.mu_decay
     energy_scale, tau = interior.energy, interior.boundary
-    constants = (mu0, mu_min, bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau)
     revolute, mid = lm_batch._wrap_plan(layout)
     wrap = np.flatnonzero(revolute)
     finite_limits = np.isfinite(lower) & np.isfinite(upper)
@@ -200,11 +199,11 @@ def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits,
             sw[r] = 1.0
             for c in range(6):
                 W[r, c] = W_E[r, c]
-        scratch = (SC, T, J, work[e0:e1], work[we0:we1], work[wj0:wj1].reshape((6, k)), W, sw,
-                   work[h0:h1].reshape((k, k)), work[g0:g1], work[E0:E1].reshape((3, 3)), work[du0:du1],
-                   work[dl0:dl1])
-        return lm_loop(scratch, Tt, W_E, w_bar, work[p0], int(work[p0 + 1]), use_interior, constants, lower, upper,
-                       chain, route, target, parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis)
+        return lm_loop(SC, T, J, work[e0:e1], work[we0:we1], work[wj0:wj1].reshape((6, k)), W, sw,
+                       work[h0:h1].reshape((k, k)), work[g0:g1], work[E0:E1].reshape((3, 3)), work[du0:du1],
+                       work[dl0:dl1], Tt, W_E, w_bar, work[p0], int(work[p0 + 1]), use_interior,
+                       mu0, mu_min, bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain,
+                       route, target, parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis)
 
     @njit(**INLINE)
     def verdict(SC):
