@@ -10,7 +10,7 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-from bench import fast_targets as ft
+from bench.steps import fast_targets as ft
 from bench.adapters import ADAPTERS, AdapterUnavailable
 from bench.adapters.base import Adapter, IKOutcome
 from bench.results import read_table, validate_summary

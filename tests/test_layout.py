@@ -139,3 +139,18 @@ def test_the_checkers_can_fail(tmp_path, monkeypatch):
         "from .context import RunContext\n"))
     found = private_imports("bench.runs.made_up", module)
     assert len(found) == 2 and "_private_helper" in found[0] and "bench.adapters._quiet" in found[1]
+
+
+def test_every_import_of_a_suite_module_resolves():
+    """A relative or absolute import of the suite names a module that exists (a file moved without
+    its imports fails here, not in the middle of a run)."""
+    import importlib.util
+
+    missing = []
+    for name, path in MODULES.items():
+        for target, names, line in imports_of(name, path):
+            if target.split(".")[0] not in PACKAGES:
+                continue
+            if importlib.util.find_spec(target) is None:
+                missing.append(f"{path.relative_to(ROOT)}:{line} imports {target}")
+    assert not missing, "\n".join(missing)

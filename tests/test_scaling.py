@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import pandas as pd
 
-from bench import scaling
+from bench.report import scaling
 from bench.results import read_table, run_metadata, summary_row, write_summary
 
 SPECS = {  # RobotSpec.to_dict()'s keys that scaling reads

@@ -31,7 +31,7 @@ IK methods:
     numpy's default_rng((settings.seed, settings.target_index))) until a start succeeds,
     the time limit (settings.time_limit, read between starts) or Restarts.max_starts
     starts. One target per call (not a batch method: each target gets its own budget);
-    the numba adapter runs each start as one call of kernels_numba.SingleSolve.
+    both adapters run each start as one call of their batched LM kernel (disk-cached).
   * "analytic": the closed-form leg IK of reference_impl.analytic for the foot
     frames of robots that have one (spec.feet), batched.
 ik_batch solves all targets of one frame in one call (targets share the frame).
@@ -295,44 +295,17 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
             started = time.perf_counter()
             self.ik_batch(target, frame, q0, IKSettings(max_iter=1), method)
             times[f"ik_{method}"] = time.perf_counter() - started
-        if any(m in self.ik_methods for m in ("lm", "lm_fallback_restarts")):  # 6-D legs: every foot's SingleSolve
-            for n, foot in enumerate(dict.fromkeys(self.spec.feet.values())):
-                started = time.perf_counter()
-                self.single_solver(foot).solve(np.ascontiguousarray(self.fk(q0, [foot])[0]), q0)
-                times[f"single_solve_{n}"] = time.perf_counter() - started
         return times
 
     def single_solver(self, frame: str):
-        """The cached kernels_numba.SingleSolve of frame (one target per call, compiled on
-        first use: seconds; the adapter compiles every foot's when it is built)."""
+        """The cached kernels_numba.SingleSolve of frame (one target per call). It is compiled on
+        first use, per process and frame (its constants are baked in, so numba cannot cache it
+        on disk: tens of seconds), which is why only the single-solve latency target builds it,
+        outside its timed calls; the IK methods run on the disk-cached batched kernels."""
         self._check_frame(frame)
         if frame not in self._solvers:
             self._solvers[frame] = self.kernels.SingleSolve(self.layout, frame)
         return self._solvers[frame]
-
-    def ik(self, target, frame: str, q0, settings: IKSettings, method: str) -> IKOutcome:
-        """As the numpy adapter's; a multi-start method checks its input with one compiled
-        call (kernels_numba.valid_input; as_pose / as_configuration say what is wrong)."""
-        if method not in RESTART_METHODS or method not in self.ik_methods:
-            return super().ik(target, frame, q0, settings, method)
-        from reference_impl.checks import ROTATION_TOL
-
-        self._check_frame(frame)
-        T, q = np.asarray(target, dtype=np.float64), np.asarray(q0, dtype=np.float64)
-        if T.shape != (4, 4) or q.shape != (len(self.joint_names),) or not self.kernels.valid_input(T, q,
-                                                                                                   ROTATION_TOL):
-            T, q = as_pose(target), as_configuration(q0, len(self.joint_names))  # raise the message
-        return self._ik_restarts(np.ascontiguousarray(T), frame, np.ascontiguousarray(q), settings)
-
-    def _ik_restarts(self, target, frame: str, q0, settings: IKSettings) -> IKOutcome:
-        """lm_fallback_restarts with SingleSolve: each start is one compiled call."""
-        one, restarts = self.single_solver(frame), Restarts()
-        one.set_stopping(min(settings.position_tol, settings.rotation_tol), settings.max_iter)
-        ok = one.solve_restarts(target, q0, settings.seed, settings.target_index,
-                                settings.time_limit, restarts, mode=self.kernels.FALLBACK)
-        return IKOutcome(q=one.q.copy(), library_success=ok, iterations=one.total_iterations,
-                         message=f"‖e‖ = {one.error_norm:.3g} after {one.starts} start(s)",
-                         settings_used=self._restart_used(settings, one.starts, restarts))
 
     def single_solve_breakdown(self, frame: str, target, q0) -> dict[str, float]:
         """Seconds of the parts of one SingleSolve call toward target from q0: "call" (a kernel

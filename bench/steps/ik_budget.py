@@ -194,7 +194,7 @@ def run_step(ctx) -> list[Path]:
 # -- the report's section and figure ---------------------------------------------------------
 def figure(frame: pd.DataFrame, robot: str, profile: str, policy: str = "nominal"):
     """Success (%) against budget (log x), one line per library/method (dashed: multi-start)."""
-    from ..plots import MARKERS, time_axis, library_colors, plt
+    from ..report.plots import MARKERS, time_axis, library_colors, plt
 
     rows = frame[(frame["robot"] == robot) & (frame["setting"] == profile) & (frame["start_policy"] == policy)
                  & frame["metric"].str.startswith("solved_within_")]
@@ -224,7 +224,7 @@ def figure_name(robot: str) -> str:
 
 def write_figures(out_dir, robots) -> list[Path]:
     """One PNG per robot (the first tolerance profile, nominal start) beside ik_budget.csv."""
-    from ..plots import figure_png
+    from ..report.plots import figure_png
     from ..results import atomic_write_bytes, read_table
 
     path = Path(out_dir) / TABLE

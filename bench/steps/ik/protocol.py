@@ -527,7 +527,7 @@ def _group_metrics(group: pd.DataFrame, settings: IKProtocolSettings) -> list[tu
 
 def is_multi_start(library: str, method: str) -> bool:
     """Whether the adapter `library` declares `method` multi-start (Adapter.multi_start_methods)."""
-    from .adapters import ADAPTERS
+    from ...adapters import ADAPTERS
 
     return method in getattr(ADAPTERS.get(library), "multi_start_methods", ())
 
