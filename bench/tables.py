@@ -11,18 +11,19 @@ A `Table` says:
 * `columns`: every column in order, without `machine` (bench/results.py MACHINE_COLUMN, which
   write_table appends to every table); `text_columns`: those read as str ("" for empty), every other
   column is numeric or boolean; `row_keys`: the columns whose values identify one row (two inputs
-  of a merge sharing a key overlap); `float_format`: how write_table prints floats;
-* `owner`: for a table another step declares (a new step in progress), the module whose
-  RUN_COLUMNS / RUN_TEXT_COLUMNS / RUN_KEYS hold its columns, read when first asked.
+  of a merge sharing a key overlap); `float_format`: how write_table prints floats.
 
-Every table is documented in docs/SCHEMA.md (tests/test_schema_doc.py checks both name the same
+The steps that write a table import its columns from here (bench/steps/ik/protocol.py RUN_COLUMNS,
+the tracking and whole-body RUN_COLUMNS, conformance's COLUMNS), and bench/runs/shard.py and
+merge.py read their row keys and text columns from here.
+
+Every table is documented in docs/SCHEMA.md (tests/bench/test_schema_doc.py checks both name the same
 tables and columns). Nothing here imports a step: the registry sits below every reader and writer.
 """
 
 from __future__ import annotations
 
 import fnmatch
-import importlib
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -51,7 +52,6 @@ class Table:
     row_keys: tuple[str, ...] = ()
     float_format: str = EXACT_FLOATS
     gzip: bool = False
-    owner: str = ""  # "module" holding RUN_COLUMNS / RUN_TEXT_COLUMNS / RUN_KEYS (columns left empty here)
 
     @property
     def long_schema(self) -> bool:
@@ -63,16 +63,8 @@ class Table:
         return (self.name, self.name + GZIP_SUFFIX) if self.gzip else (self.name,)
 
     def resolved(self) -> tuple[tuple[str, ...], tuple[str, ...], tuple[str, ...]]:
-        """(columns, text_columns, row_keys), read from the owner module when it declares them;
-        three empty tuples when the owner is not importable (its step is not in this checkout)."""
-        if not self.owner:
-            return self.columns, self.text_columns, self.row_keys
-        try:
-            module = importlib.import_module(self.owner)
-        except ImportError:
-            return (), (), ()
-        return tuple(getattr(module, "RUN_COLUMNS", ())), tuple(getattr(module, "RUN_TEXT_COLUMNS", ())), \
-            tuple(getattr(module, "RUN_KEYS", ()))
+        """(columns, text_columns, row_keys)."""
+        return self.columns, self.text_columns, self.row_keys
 
     def matches(self, file_name: str) -> bool:
         return any(fnmatch.fnmatchcase(file_name, n) for n in self.file_names)
@@ -96,8 +88,6 @@ class Table:
         missing = [c for c in columns if c not in header]
         if missing:
             raise ValueError(f"{path}: not a {self.name} table: it lacks the columns {missing}")
-        if not columns:  # an owner's table whose module is absent: the long schema's text columns if it has them
-            text = LONG_TEXT if all(c in header for c in LONG) else ()
         dtypes = {c: str for c in [*text, MACHINE_COLUMN] if c in header}
         numeric_na = {c: [""] for c in header if c not in dtypes}
         return pd.read_csv(path, dtype=dtypes, keep_default_na=False, na_values=numeric_na)
@@ -123,6 +113,22 @@ NEWTON_VS_LM_STEPS = (
 )  # fmt: skip
 
 
+TRACKING_RUNS_COLUMNS = (
+    "library", "library_version", "robot", "method", "mode", "setting", "trajectory", "tick", "t",
+    "latency_s", "iterations", "position_error_m", "rotation_error_rad", "lost", "blip",
+    "joint_step_rad", "joint_speed_over_limit", "joint_limit_violation", "branch_jump", "status",
+)  # fmt: skip
+TRACKING_RUNS_TEXT = ("library", "library_version", "robot", "method", "mode", "setting", "trajectory", "status")
+TRACKING_RUNS_KEYS = ("library", "robot", "method", "setting", "trajectory", "tick")  # one tick of a track
+WHOLEBODY_RUNS_COLUMNS = (
+    "library", "robot", "method", "workload", "index", "t", "time_s", "iterations", "library_success",
+    "success", "failure", "stance_slip_m", "sole_position_m", "sole_rotation_rad", "com_error_m",
+    "body_error_rad", "limit_violations", "message",
+)  # fmt: skip
+WHOLEBODY_RUNS_TEXT = ("library", "robot", "method", "workload", "failure", "message")
+WHOLEBODY_RUNS_KEYS = ("library", "robot", "method", "workload", "index")  # one solve or tick
+
+
 def _long(name: str, what: str, step: str) -> Table:
     return Table(name, what, step, LONG, LONG_TEXT, LONG_KEYS)
 
@@ -138,11 +144,11 @@ TABLE_LIST = (
     _long("ik_budget.csv", "one library/method/robot and time budget: success within it", "ik_budget"),
     _long("scaling.csv", "time per configuration against the joints moved (setting = joints)", "report"),
     _long("fast_targets.csv", "one fast-path target's measure (metric <target>:<measure>)", "fast_targets"),
-    Table("tracking_runs.csv", "one control tick of a tracked trajectory", "tracking", float_format=PER_SOLVE_FLOATS,
-          gzip=True, owner="bench.steps.tracking.tables"),
+    Table("tracking_runs.csv", "one control tick of a tracked trajectory", "tracking", TRACKING_RUNS_COLUMNS,
+          TRACKING_RUNS_TEXT, TRACKING_RUNS_KEYS, PER_SOLVE_FLOATS, gzip=True),
     _long("tracking_summary.csv", "one tracking case (library, method, mode, trajectory) and metric", "tracking"),
-    Table("wholebody_runs.csv", "one whole-body IK solve", "wholebody", float_format=PER_SOLVE_FLOATS,
-          owner="bench.steps.wholebody.measure"),
+    Table("wholebody_runs.csv", "one whole-body IK solve or control tick", "wholebody", WHOLEBODY_RUNS_COLUMNS,
+          WHOLEBODY_RUNS_TEXT, WHOLEBODY_RUNS_KEYS, PER_SOLVE_FLOATS),
     _long("wholebody_summary.csv", "one whole-body case and metric", "wholebody"),
     Table("lecture_jacobian_speeds.csv", "one posture × approach of the lecture's joint-velocity experiment",
           "lecture",

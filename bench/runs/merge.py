@@ -34,7 +34,6 @@ RUNS = ("ik_runs.csv", "ik_runs.csv.gz")  # the per-solve table, plain or gzip (
 RAW_TIMING = "timing_pytest_benchmark.json"
 REBUILT = ("REPORT.md",)  # written by the report step after the merge
 RUN_META = "run.meta.json"  # each input's step times (bench/runs/runner.py): kept one per input
-CONFORMANCE_NUMERIC = ("value", "n_configs", "n_frames")
 # settings that must agree between two inputs' copies of a file (robots and libraries may differ)
 SAME_SETTINGS = ("ik_settings", "n_configs")
 SAME_TIMING_CONFIG = ("batch_sizes", "budget_s", "min_rounds", "max_rounds", "min_round_s", "seed")
@@ -64,14 +63,15 @@ def table_names(folder: Path) -> list[str]:
 
 
 def text_columns(name: str, header) -> list[str] | None:
-    """Columns read as text: the long schema's by default (None), the per-solve table's, conformance's."""
-    if name in RUNS:
-        from ..steps.ik.protocol import RUN_TEXT_COLUMNS
+    """The columns read as text, from the table registry (bench/tables.py); None for the long
+    schema's tables (read_with_machine's own text columns) and for a file it does not know."""
+    from ..tables import UnknownTable, table_for
 
-        return list(RUN_TEXT_COLUMNS)
-    if name == CONFORMANCE:
-        return [c for c in header if c not in CONFORMANCE_NUMERIC]
-    return None
+    try:
+        table = table_for(name)
+    except UnknownTable:
+        return None
+    return None if table.long_schema else [c for c in table.text_columns if c in header]
 
 
 def load_part(folder: Path, name: str) -> Part:

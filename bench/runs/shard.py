@@ -39,20 +39,17 @@ EVERY_SHARD_STEPS = ("report",)  # each shard reports its own folder
 DERIVED_TABLES = ("scaling.csv", "scaling.png")
 PER_SHARD_FILES = ("timing_pytest.log",)  # a shard's own log: not carried into a merge
 
-_CASE = ("library", "robot", "operation", "method", "setting", "workload", "start_policy", "metric")
-ROW_KEYS = {
-    "timing.csv": _CASE,
-    "ik_summary.csv": _CASE,
-    "ik_budget.csv": _CASE,  # one cell: the whole step runs on one shard (from its folder's ik_runs)
-    "conformance.csv": ("library_a", "library_b", "robot", "quantity", "statistic"),
-    "wholebody_summary.csv": _CASE,  # cells robot × library (bench.steps.wholebody)
-    "wholebody_runs.csv": ("library", "robot", "method", "workload", "index"),
-    # ik_runs: bench.steps.ik.protocol.GROUP_KEY, one IK group (see ik_runs_key)
-    "tracking_summary.csv": _CASE,
-    # one tick of a track (bench/steps/tracking/tables.py RUN_KEY)
-    "tracking_runs.csv": ("library", "robot", "method", "setting", "trajectory", "tick"),
-    "tracking_runs.csv.gz": ("library", "robot", "method", "setting", "trajectory", "tick"),
-}
+
+
+def _row_keys() -> dict[str, tuple[str, ...]]:
+    """{file name: row keys} of the tables whose rows several shards write (bench/tables.py)."""
+    from ..tables import TABLE_LIST
+
+    return {name: table.row_keys for table in TABLE_LIST if table.step in (*SPLIT_STEPS, "ik_budget")
+            for name in table.file_names}
+
+
+ROW_KEYS = _row_keys()  # ik_runs: merged by IK group (bench.steps.ik.protocol.GROUP_KEY, ik_runs_key)
 
 
 def ik_runs_key() -> tuple[str, ...]:

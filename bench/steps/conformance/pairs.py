@@ -23,9 +23,9 @@ import pandas as pd
 
 from ...adapters import Adapter, NotSupported, open_adapter
 from ...adapters.common import as_batch, frame_list, reference_joint_names, rotation_angles
+from ...tables import CONFORMANCE_COLUMNS
 
-COLUMNS = ["library_a", "library_b", "robot", "quantity", "statistic", "value", "unit", "n_configs",
-           "n_frames", "note", "version_a", "version_b"]
+COLUMNS = list(CONFORMANCE_COLUMNS)  # declared once, in the table registry
 QUANTITIES = {  # quantity -> unit
     "position": "m",
     "rotation": "rad",

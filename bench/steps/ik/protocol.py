@@ -97,20 +97,10 @@ class IKProtocolSettings:
 # Failure kinds, most decisive first; a solve gets the first that applies.
 FAILURE_KINDS = ("skipped", "time_limit", "exception", "bad_output", "non_finite", "accuracy", "joint_limits")
 
-RUN_COLUMNS = (
-    "library", "library_version", "robot", "method", "workload", "start_policy", "profile",
-    "target_index", "frame", "seed", "workload_size", "position_tol", "rotation_tol",
-    "time_limit", "success", "failure_kind", "failure", "returned", "library_success",
-    "flag_correct", "position_error", "rotation_error", "limit_violation", "time_s",
-    "charged_time_s", "iterations", "measure", "batch_size", "message", "settings_used", "target_kind",
-)  # fmt: skip
-RUN_TEXT_COLUMNS = (
-    "library", "library_version", "robot", "method", "workload", "start_policy", "profile",
-    "frame", "failure_kind", "failure", "message", "settings_used", "target_kind",
-)  # fmt: skip
-# One IK group: the key under which a resumed run reuses earlier rows.
-GROUP_KEY = ("library", "robot", "method", "workload", "start_policy", "profile", "seed",
-             "workload_size", "time_limit")  # fmt: skip
+# the per-solve table's columns and its group key: declared once, in the table registry
+from ...tables import RUNS_COLUMNS as RUN_COLUMNS  # noqa: E402
+from ...tables import RUNS_GROUP as GROUP_KEY  # noqa: E402 - one IK group: what a resumed run reuses
+from ...tables import RUNS_TEXT as RUN_TEXT_COLUMNS  # noqa: E402
 
 AdapterFactory = Callable[[], object]
 Progress = Callable[[int, int, str], None]

@@ -11,11 +11,9 @@ import pandas as pd
 
 OPERATION = "tracking"
 START_POLICY = "previous_tick"
-RUN_COLUMNS = ("library", "library_version", "robot", "method", "mode", "setting", "trajectory", "tick", "t",
-               "latency_s", "iterations", "position_error_m", "rotation_error_rad", "lost", "blip",
-               "joint_step_rad", "joint_speed_over_limit", "joint_limit_violation", "branch_jump", "status")
-RUN_KEY = ("library", "robot", "method", "setting", "trajectory", "tick")  # one row (bench/runs/shard.py ROW_KEYS)
-RUN_TEXT_COLUMNS = ("library", "library_version", "robot", "method", "mode", "setting", "trajectory", "status")
+from ...tables import TRACKING_RUNS_COLUMNS as RUN_COLUMNS  # declared once, in the table registry
+from ...tables import TRACKING_RUNS_KEYS as RUN_KEYS
+from ...tables import TRACKING_RUNS_TEXT as RUN_TEXT_COLUMNS
 ROTATION_METRICS = ("rotation_error_median", "rotation_error_p99", "rotation_error_max")
 
 

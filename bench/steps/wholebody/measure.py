@@ -24,10 +24,8 @@ from reference_impl.rotation import rotation_angle
 
 from ...adapters.wholebody.base import WholeBodyState
 
-RUN_COLUMNS = ("library", "robot", "method", "workload", "index", "t", "time_s", "iterations", "library_success",
-               "success", "failure", "stance_slip_m", "sole_position_m", "sole_rotation_rad", "com_error_m",
-               "body_error_rad", "limit_violations", "message")
-RUN_TEXT_COLUMNS = ("library", "robot", "method", "workload", "failure", "message")
+from ...tables import WHOLEBODY_RUNS_COLUMNS as RUN_COLUMNS  # declared once, in the table registry
+from ...tables import WHOLEBODY_RUNS_TEXT as RUN_TEXT_COLUMNS
 AXES = {"xy": [0, 1], "xyz": [0, 1, 2]}
 
 
