@@ -23,7 +23,7 @@ IK methods:
     a log barrier keeps every iterate inside the joint limits; not the lecture's), and
     "lm_fallback", limits=FallbackLimits() ("lm", then "lm_interior" from the same
     start for the targets whose answer failed). The recursive "reference" adapter
-    leaves both out: its loops are tested equal to these (tests/test_lm_limits.py),
+    leaves both out: its loops are tested equal to these (tests/reference_impl/test_ik_limits.py),
     and one recursive solve of a few dozen iterations in Python would make these
     rows cost the IK protocol many times the fast paths' time.
   * "lm_fallback_restarts" (multi-start, multi_start_methods): "lm_fallback" from q0, then

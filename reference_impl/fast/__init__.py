@@ -2,7 +2,7 @@
 
 The lecture's recursive code (reference_impl.robot, ik, analytic) stays the one a
 student reads; this package is separate and small, and every function in it is
-tested for equality with that code (tests/test_fast.py).
+tested for equality with that code (tests/reference_impl/fast/test_fast.py).
 
     from reference_impl.fast import compile_layout, fk_numpy, numba_kernels
     layout = compile_layout(robot)                  # once: structure-of-arrays description

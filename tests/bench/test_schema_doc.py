@@ -7,7 +7,7 @@ from pathlib import Path
 
 from bench import tables
 
-SCHEMA = Path(__file__).resolve().parents[1] / "docs" / "SCHEMA.md"
+SCHEMA = Path(__file__).resolve().parents[2] / "docs" / "SCHEMA.md"
 
 
 def _named() -> set[str]:

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-import types
 from pathlib import Path
 
 import numpy as np
@@ -13,7 +11,7 @@ import pytest
 from bench import tables
 from bench.results import MACHINE_COLUMN, SUMMARY_COLUMNS, run_metadata, summary_row, write_summary, write_table
 
-RESULTS = Path(__file__).resolve().parents[1] / "results"
+RESULTS = Path(__file__).resolve().parents[2] / "results"
 
 
 def test_registry_matches_the_writers_constants():
@@ -91,12 +89,23 @@ def test_plain_file_before_gzip_and_patterns_list_every_robot(tmp_path):
                                                                                      "newton_vs_lm_b.csv"]
 
 
-def test_a_step_declares_its_own_runs_table(monkeypatch):
-    """tracking_runs' columns come from its step module when it is importable, none while it is absent."""
-    table = tables.TABLES["tracking_runs.csv"]
-    monkeypatch.setitem(sys.modules, table.owner, None)  # import fails
-    assert table.resolved() == ((), (), ())
-    fake = types.ModuleType(table.owner)
-    fake.RUN_COLUMNS, fake.RUN_TEXT_COLUMNS, fake.RUN_KEYS = ("library", "tick", "error"), ("library",), ("tick",)
-    monkeypatch.setitem(sys.modules, table.owner, fake)
-    assert table.resolved() == (("library", "tick", "error"), ("library",), ("tick",))
+def test_the_writers_and_the_run_machinery_use_the_registry_s_declarations():
+    """The steps write the columns declared here (the same objects, not a second spelling), and
+    shard / merge take their row keys and text columns from the registry."""
+    from bench.runs import merge, shard
+    from bench.steps.conformance import pairs
+    from bench.steps.ik import protocol
+    from bench.steps.tracking import tables as tracking
+    from bench.steps.wholebody import measure as wholebody
+
+    assert protocol.RUN_COLUMNS is tables.RUNS_COLUMNS and protocol.GROUP_KEY is tables.RUNS_GROUP
+    assert tracking.RUN_COLUMNS is tables.TRACKING_RUNS_COLUMNS
+    assert wholebody.RUN_COLUMNS is tables.WHOLEBODY_RUNS_COLUMNS
+    assert tuple(pairs.COLUMNS) == tables.CONFORMANCE_COLUMNS
+    for name in ("conformance.csv", "timing.csv", "ik_summary.csv", "tracking_runs.csv", "tracking_runs.csv.gz",
+                 "wholebody_runs.csv", "wholebody_summary.csv", "ik_budget.csv"):
+        assert shard.ROW_KEYS[name] == tables.table_for(name).row_keys, name
+    assert "fast_targets.csv" not in shard.ROW_KEYS  # one shard's step: not split
+    header = list(tables.TRACKING_RUNS_COLUMNS) + ["machine"]
+    assert merge.text_columns("tracking_runs.csv", header) == list(tables.TRACKING_RUNS_TEXT)
+    assert merge.text_columns("timing.csv", list(tables.LONG)) is None  # the long schema's own reader

@@ -15,7 +15,7 @@ from robots.spec import ROLES
 SPECS = [get_robot_spec(n) for n in robot_names()]
 SPEC_IDS = [s.name for s in SPECS]
 OP3 = get_robot_spec("op3")
-UPSTREAM_URDF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "robotis_op3.urdf"
+UPSTREAM_URDF = Path(__file__).resolve().parents[3] / "shared" / "reference" / "robotis_op3.urdf"
 
 
 # --- a small URDF reader (xml.etree only) ----------------------------------------------

@@ -2,7 +2,7 @@
 peer's position-only IK.
 
 FK of every link, every Jacobian, mass and COM against the reference are in
-tests/test_adapters.py (PEERS) and tests/test_crosscheck.py (1e-12: all three compute in
+tests/bench/adapters/test_adapters.py (PEERS) and tests/bench/adapters/test_crosscheck.py (1e-12: all three compute in
 float64 from the URDF's own numbers, measured ≤ 8e-16 on OP3 and the textbook biped). IK: a
 1-2 cm step from the nominal posture, judged by the IK protocol's independent check
 (bench.steps.ik.protocol.judge) at the strict profile (1e-9 m / 1e-9 rad): mink's rotation

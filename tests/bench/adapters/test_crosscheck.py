@@ -29,7 +29,7 @@ from robots import get_robot_spec
 
 N_CONFIGS = 200
 EXACT = 1e-12
-SHARED_URDF = Path(__file__).resolve().parents[2] / "shared" / "reference" / "robotis_op3.urdf"
+SHARED_URDF = Path(__file__).resolve().parents[4] / "shared" / "reference" / "robotis_op3.urdf"
 
 
 def _adapter(name, spec):

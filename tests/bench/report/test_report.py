@@ -537,7 +537,7 @@ def test_fifteen_libraries_keep_apart_in_the_plots():
 def test_one_markdown_table_writer():
     """Markdown tables are written in one place (bench/report/markdown.py): no other module calls
     DataFrame.to_markdown, so escaping '|' is done once."""
-    root = Path(__file__).resolve().parents[1] / "bench"
+    root = Path(__file__).resolve().parents[3] / "bench"
     callers = [p.relative_to(root).as_posix() for p in root.rglob("*.py") if ".to_markdown(" in p.read_text()]
     assert callers == ["report/markdown.py"]
 

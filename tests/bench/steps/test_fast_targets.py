@@ -10,7 +10,10 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
+from bench.results import summary_frame
 from bench.steps import fast_targets as ft
+from bench.steps.fast_targets import ik as ft_ik
+from bench.steps.fast_targets import targets as ft_targets
 from bench.adapters import ADAPTERS, AdapterUnavailable
 from bench.adapters.base import Adapter, IKOutcome
 from bench.results import read_table, validate_summary
@@ -79,10 +82,10 @@ def test_judge_compares_ratio_or_value_in_its_direction():
     """judge: ratio targets divide by the peer, absolute ones use the value; NaN is never reached."""
     targets = {t.id: t for t in ft.load_targets()[0]}
     ratio, absolute = targets["fk_batch_soles_numba_vs_pinocchio"], targets["lm_success_fallback_numba"]
-    assert ft.judge(ratio, 1.0, 4.0) == (0.25, True)
-    assert ft.judge(ratio, 2.0, 4.0) == (0.5, False)
-    assert ft.judge(absolute, 99.95, math.nan) == (99.95, True)
-    assert not ft.judge(ratio, 1.0, math.nan)[1] and not ft.judge(absolute, math.nan, math.nan)[1]
+    assert ft_targets.judge(ratio, 1.0, 4.0) == (0.25, True)
+    assert ft_targets.judge(ratio, 2.0, 4.0) == (0.5, False)
+    assert ft_targets.judge(absolute, 99.95, math.nan) == (99.95, True)
+    assert not ft_targets.judge(ratio, 1.0, math.nan)[1] and not ft_targets.judge(absolute, math.nan, math.nan)[1]
 
 
 def test_sizes_come_from_the_profile():
@@ -121,7 +124,7 @@ def test_report_section_of_an_old_table_says_to_rerun(tmp_path):
 
 def test_markdown_without_any_target_says_why():
     """A run whose libraries hold no fast path renders a line saying so, not an empty table or a traceback."""
-    text = ft.markdown(ft.summary_frame([]), {"targets_not_run": ["fk_equal_numpy"]})
+    text = ft.markdown(summary_frame([]), {"targets_not_run": ["fk_equal_numpy"]})
     assert "No target was measured" in text and "fk_equal_numpy" in text
 
 
@@ -242,7 +245,7 @@ def _rtb_rows(robot="op3"):
     targets, tables = ft.load_targets()
     case = ft.RobotCase(robot, TINY, SEED, ft.Rows(), tables["rtb"]["methods"])
     ft.evaluate_robot(case, [t for t in targets if t.peer == RTB])
-    return ft.summary_frame(case.rows)
+    return summary_frame(case.rows)
 
 
 def test_toolbox_rows_compare_with_its_sugihara_and_its_most_successful_variant(op3_run, monkeypatch):
@@ -359,8 +362,8 @@ def test_tracking_target_reads_the_tracking_table(tmp_path):
     write_summary(summary_frame(table), tmp_path / "tracking_summary.csv", {"step": "test"})
     case = SimpleNamespace(out_dir=tmp_path, name="op3")
     target = next(t for t in ft.load_targets()[0] if t.measure == "tracking_latency")
-    measured = ft.tracking_latency(case, target)
+    measured = ft_ik.tracking_latency(case, target)
     assert (measured.value, measured.peer_value, measured.peer_name) == (1e-5, 5e-4, "pink")  # mink's error is lower
     case.out_dir = tmp_path / "nothing"
     with pytest.raises(ft.Unavailable, match="the tracking step did not run"):
-        ft.tracking_latency(case, target)
+        ft_ik.tracking_latency(case, target)
