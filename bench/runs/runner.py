@@ -33,9 +33,9 @@ STEPS = (
     Step("ik", "bench.steps.ik:run_step", "IK protocol over the workloads (ik_runs.csv, ik_summary.csv)"),
     Step("ik_budget", "bench.steps.ik_budget:run_step", "IK success against time budget (ik_budget.csv)"),
     Step("lecture", "bench.steps.lecture:run_step", "the lecture's experiments and figures"),
-    Step("fast_targets", "bench.steps.fast_targets:run_step", "fast-path targets side by side (fast_targets.csv)"),
     Step("tracking", "bench.steps.tracking:run_step", "IK in the control loop (tracking_runs.csv, tracking_summary.csv)"),
     Step("wholebody", "bench.steps.wholebody:run_step", "whole-body IK on a floating base (wholebody_runs.csv, wholebody_summary.csv)"),
+    Step("fast_targets", "bench.steps.fast_targets:run_step", "fast-path targets side by side; reads the ik and tracking tables (fast_targets.csv)"),
     Step("report", "bench.report:run_step", "REPORT.md and plots from the CSVs"),
 )
 

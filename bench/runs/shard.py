@@ -33,7 +33,8 @@ from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 FLAG = "--shard"
-SPLIT_STEPS = ("conformance", "timing", "ik", "tracking", "wholebody")  # split their cells themselves (ctx.shard)
+# split their cells themselves (ctx.shard); ik_budget follows the ik step's groups (each shard's ik_runs)
+SPLIT_STEPS = ("conformance", "timing", "ik", "ik_budget", "tracking", "wholebody")
 EVERY_SHARD_STEPS = ("report",)  # each shard reports its own folder
 # files the report step derives from the other tables: not merged, derived again from the merged ones
 DERIVED_TABLES = ("scaling.csv", "scaling.png")
@@ -45,7 +46,7 @@ def _row_keys() -> dict[str, tuple[str, ...]]:
     """{file name: row keys} of the tables whose rows several shards write (bench/tables.py)."""
     from ..tables import TABLE_LIST
 
-    return {name: table.row_keys for table in TABLE_LIST if table.step in (*SPLIT_STEPS, "ik_budget")
+    return {name: table.row_keys for table in TABLE_LIST if table.step in SPLIT_STEPS
             for name in table.file_names}
 
 

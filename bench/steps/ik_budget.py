@@ -144,9 +144,21 @@ def multi_start_rows(adapter, robot: str, workload, starts: np.ndarray, profile,
     return _rows(keys, None, None, config, note, grid)
 
 
+def owns_group(ctx, runs, library, robot, method, workload, policy, profile) -> bool:
+    """Whether this run re-runs a multi-start group: always without --shard; with it, when this
+    shard's ik_runs holds that IK group (the shards then split ik_budget as they split the ik step)."""
+    if ctx.shard is None:
+        return True
+    if runs is None or runs.empty:
+        return False
+    group = runs[(runs["library"] == library) & (runs["robot"] == robot) & (runs["method"] == method)
+                 & (runs["workload"] == workload) & (runs["start_policy"] == policy) & (runs["profile"] == profile)]
+    return not group.empty
+
+
 def run_step(ctx) -> list[Path]:
     """ik_budget.csv from the ik step's ik_runs and the multi-start re-runs."""
-    from ..adapters import open_adapter
+    from ..adapters import ADAPTERS, open_adapter
     from .ik.protocol import RUN_TEXT_COLUMNS, TOLERANCE_PROFILES, IKProtocolSettings
     from ..results import adapter_library_version, read_table, summary_frame, summary_row, write_summary
     from ..measure.threads import single_thread
@@ -157,8 +169,9 @@ def run_step(ctx) -> list[Path]:
     protocol = IKProtocolSettings(profiles=profile.ik_tolerance_profiles, time_limit=profile.ik_time_limit)
     runs_csv = ctx.out / profile.ik_runs_file
     rows: list[dict] = []
-    if runs_csv.is_file():
-        rows += one_start_rows(read_table(runs_csv, text_columns=RUN_TEXT_COLUMNS), config)
+    runs = read_table(runs_csv, text_columns=RUN_TEXT_COLUMNS) if runs_csv.is_file() else None
+    if runs is not None:
+        rows += one_start_rows(runs, config)
     else:
         print(f"[ik_budget] {runs_csv.name} not found: one-start rows left out (run the ik step first)",
               file=ctx.progress_stream)
@@ -167,6 +180,8 @@ def run_step(ctx) -> list[Path]:
             workload = generate(WorkloadSpec(config["workload"], robot, profile.ik_size(config["workload"]),
                                              ctx.seed))
             for name in ctx.libraries:
+                if not ADAPTERS[name].multi_start_methods:  # nothing to re-run (its rows come from ik_runs)
+                    continue
                 adapter, why = open_adapter(name, robot)
                 methods = [m for m in getattr(adapter, "multi_start_methods", ()) if m in adapter.ik_methods] \
                     if adapter else []
@@ -174,6 +189,8 @@ def run_step(ctx) -> list[Path]:
                     for policy in START_POLICIES:
                         starts = start_configurations(robot, policy, len(workload), ctx.seed)
                         for tolerance in protocol.profiles:
+                            if not owns_group(ctx, runs, name, robot, method, config["workload"], policy, tolerance):
+                                continue
                             keys = dict(library=name, library_version=adapter_library_version(name), robot=robot,
                                         operation=OPERATION, method=method, setting=tolerance,
                                         workload=config["workload"], start_policy=policy)
@@ -181,7 +198,7 @@ def run_step(ctx) -> list[Path]:
                                   file=ctx.progress_stream, flush=True)
                             rows += multi_start_rows(adapter, robot, workload, starts, TOLERANCE_PROFILES[tolerance],
                                                      protocol, config, keys, method)
-                if adapter is None and why:
+                if adapter is None and why and (ctx.shard is None or name in ctx.shard.libraries(robot, ctx.libraries)):
                     rows.append(summary_row(library=name, library_version=adapter_library_version(name),
                                             robot=robot, operation=OPERATION, metric="n_targets", value=math.nan,
                                             unit="count", status=why))
@@ -243,6 +260,7 @@ def write_figures(out_dir, robots) -> list[Path]:
 def report_section(out_dir, robots) -> str:
     """REPORT.md's section: per robot, the share solved within each budget (nominal start) and
     the budget that reaches the configured share, and the figure."""
+    from ..report.markdown import markdown_table
     from ..results import read_table
 
     path = Path(out_dir) / TABLE
@@ -269,7 +287,7 @@ def report_section(out_dir, robots) -> str:
             to = value.get(reach, math.nan)
             line[f"to {config['reach_percent']:g} %"] = "never" if not np.isfinite(to) else f"{to * 1e3:.3g} ms"
             table.append(line)
-        lines += [f"### {robot}", "", pd.DataFrame(table).to_markdown(index=False), ""]
+        lines += [f"### {robot}", "", markdown_table(pd.DataFrame(table), index=False), ""]
         if (Path(out_dir) / figure_name(robot)).is_file():
             lines += [f"![success against budget, {robot}]({figure_name(robot)})", ""]
     return "\n".join(lines)

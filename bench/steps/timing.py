@@ -42,7 +42,7 @@ def run_step(ctx: RunContext) -> list[Path]:
     from .. import timing as timing_package
 
     command = [
-        sys.executable, "-m", "pytest", str(Path(timing_package.__file__).parent), "-p", "no:cacheprovider",
+        sys.executable, "-m", "pytest", str(Path(timing_package.__file__).parent), "-p", "no:cacheprovider", "-p", "no:xdist",
         "--benchmark-disable-gc", f"--benchmark-json={raw}",
         "--benchmark-columns=median,iqr,rounds,iterations", "--benchmark-sort=fullname",
         "--benchmark-time-unit=us", "-q",
@@ -107,8 +107,11 @@ def _time_text(seconds: float) -> str:
 
 
 def _environ() -> dict:
+    """The child pytest's environment: this one, the suite first on the path, and no pytest-xdist
+    worker variables (pytest-benchmark turns itself off where it sees PYTEST_XDIST_WORKER, e.g. when
+    the step runs inside a test of `pytest -n`)."""
     import os
 
-    env = dict(os.environ)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
     env["PYTHONPATH"] = str(PROJECT_ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     return env

@@ -381,9 +381,24 @@ class SingleCall:
         return self.J
 
 
+_SINGLE_KERNELS: dict = {}  # (link, the layout's arrays) -> the two compiled kernels, for this process
+
+
 def _single_kernels(layout: Layout, link: str):
-    """Two kernels specialised to (layout, link); the captured arrays become constants."""
-    parent, column, joint, aligned, sign, b, C0, C1, C2, slide = model(layout)
+    """Two kernels specialised to (layout, link); the captured arrays become constants.
+
+    numba cannot cache such kernels on disk, so each compiles on its first call (seconds); a
+    second SingleCall of the same robot and link in the same process reuses them."""
+    arrays = model(layout)
+    key = (link, tuple(layout.link_names), layout.axis.tobytes(),
+           *(np.ascontiguousarray(a).tobytes() for a in arrays))
+    if key not in _SINGLE_KERNELS:
+        _SINGLE_KERNELS[key] = _compile_single_kernels(layout, link, arrays)
+    return _SINGLE_KERNELS[key]
+
+
+def _compile_single_kernels(layout: Layout, link: str, arrays):
+    parent, column, joint, aligned, sign, b, C0, C1, C2, slide = arrays
     axis, links, chain, route = layout.axis, np.arange(1, layout.n_links), layout.chain(link), layout.route(link)
     all_columns, route_columns = layout.column[layout.column >= 0], layout.column[route]
     target, L, dof, n_J = layout.link_index(link), layout.n_links, layout.dof, 6 * layout.dof

@@ -12,7 +12,7 @@ def test_profiles_file_holds_smoke_quick_full():
     smoke, quick, full = (PROFILES[n] for n in ("smoke", "quick", "full"))
     assert smoke.ik_reachable < quick.ik_reachable < full.ik_reachable
     assert full.ik_sizes() == {"reachable": 10_000, "near_singular": 1000, "unreachable": 1000}
-    assert quick.ik_size("near_singular_knee") == quick.ik_near_singular == 25
+    assert quick.ik_size("near_singular_knee") == quick.ik_near_singular and quick.ik_size("unreachable") == quick.ik_unreachable
     assert full.ik_runs_file == "ik_runs.csv.gz" and quick.ik_runs_file == "ik_runs.csv"
 
 

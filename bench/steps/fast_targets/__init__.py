@@ -61,9 +61,12 @@ from ...results import summary_frame
 from ...measure.threads import single_thread
 from .case import RobotCase, Rows, Unavailable
 from .compile_times import compile_rows
-from .document import markdown
+from .document import markdown, report_section
 from .measures import MEASURES
 from .targets import CHOSEN_PEERS, FastSizes, NUMBA, TARGETS_FILE, Target, read_targets
+
+__all__ = ["CHOSEN_PEERS", "FastSizes", "MEASURES", "RobotCase", "Rows", "Unavailable", "evaluate_fast_targets",
+           "evaluate_robot", "load_targets", "markdown", "report_section", "run_step", "selected_targets"]
 
 def load_targets(path: Path = TARGETS_FILE) -> tuple[list[Target], dict]:
     """The targets of a thresholds file, every measure checked against the registry (targets.read_targets)."""

@@ -250,43 +250,46 @@ def restart_success(case: RobotCase, target: Target) -> Measured:
                     setting=str(len(index)), workload="reachable", start_policy="nominal")
 
 
-def _fastest_peer(case: RobotCase, needed_success: float):
-    """(library, method, success, seconds, note) of the peer (a selected library other than the
-    suite's own) whose ik() reaches needed_success % on the sample with the lowest median time;
-    when none reaches it, the one of highest success (then fastest), said in the note."""
-    candidates = []
-    for name in case.libraries:
-        if name.startswith("reference"):
-            continue
-        try:
-            methods = case.adapter(name).ik_methods
-        except Unavailable:
-            continue
-        for method in methods:
-            success, times, _ = peer_solves(case, name, method)
-            candidates.append((name, method, 100 * success.mean(), float(np.median(times))))
-    if not candidates:
-        raise Unavailable("not measured: no peer with an IK among the selected libraries")
-    reaching = [c for c in candidates if c[2] >= needed_success]
-    if reaching:
-        best = min(reaching, key=lambda c: c[3])
-        note = f"fastest of the peers reaching {needed_success:g} %: {best[0]} {best[1]} ({best[2]:.1f} %)"
-    else:
-        best = max(candidates, key=lambda c: (c[2], -c[3]))
-        note = f"no peer reaches {needed_success:g} %; the one of highest success: {best[0]} {best[1]} ({best[2]:.1f} %)"
-    return best, note + f"; {len(candidates)} library/method pairs tried on {len(case.sample)} targets"
-
-
 def restart_time(case: RobotCase, target: Target) -> Measured:
-    """Median seconds per target of the multi-start LM's ik() on the peers' sample, against the
-    median ik() time of the fastest peer reaching options.peer_success % on the same targets."""
-    success, times = _restart_solves(case, target, case.sample)
-    (peer, method, peer_rate, peer_time), peer_note = _fastest_peer(case, float(target.options.get("peer_success",
-                                                                                                 99.0)))
-    return Measured(float(np.median(times)), peer_time,
-                    f"{len(case.sample)} targets, one ik() call each (multi-start), {100 * success.mean():.2f} % "
-                    "solved", f"{method}; " + peer_note, setting=str(len(case.sample)), workload="reachable",
-                    start_policy="nominal", peer_name=peer)
+    """Median seconds per reachable target of the multi-start LM in the IK protocol, against the
+    fastest peer reaching options.peer_success % there: both read from ik_summary.csv of the same
+    results folder (the ik step's: the same targets, tolerances, starts and time limit for both,
+    nominal start, the first tolerance profile of the run); read, not measured here."""
+    from ...results import read_table
+
+    path = None if case.out_dir is None else Path(case.out_dir) / "ik_summary.csv"
+    if path is None or not path.is_file():
+        raise Unavailable("not measured: the ik step did not run")
+    frame = read_table(path)
+    rows = frame[(frame["robot"] == case.name) & (frame["workload"] == "reachable")
+                 & (frame["start_policy"] == "nominal") & (frame["status"] == "ok")]
+    if rows.empty:
+        raise Unavailable(f"not measured: ik_summary.csv has no reachable rows for {case.name}")
+    profile = rows["setting"].iloc[0]
+    rows = rows[rows["setting"] == profile]
+    wide = rows.pivot_table(index=["library", "method"], columns="metric", values="value", aggfunc="first")
+    if (target.path, RESTART_METHOD) not in wide.index:
+        raise Unavailable(f"not measured: {target.path} {RESTART_METHOD} has no rows in ik_summary.csv")
+    own = wide.loc[(target.path, RESTART_METHOD)]
+    needed = float(target.options.get("peer_success", 99.0))
+    peers = wide[[not name.startswith("reference") for name, _ in wide.index]].dropna(
+        subset=["success_rate", "time_median"])
+    if peers.empty:
+        raise Unavailable("not measured: no peer IK rows in ik_summary.csv")
+    reaching = peers[peers["success_rate"] >= needed]
+    if len(reaching):
+        key = reaching["time_median"].idxmin()
+        note = f"fastest of the peers reaching {needed:g} %"
+    else:
+        key = peers.sort_values(["success_rate", "time_median"], ascending=[False, True]).index[0]
+        note = f"no peer reaches {needed:g} %; the one of highest success"
+    peer = peers.loc[key]
+    n = int(own.get("n_solves", 0))
+    return Measured(float(own["time_median"]), float(peer["time_median"]),
+                    f"ik_summary.csv ({profile} tolerances, nominal start): {n} reachable targets, "
+                    f"{own['success_rate']:.1f} % solved (multi-start)",
+                    f"{key[0]} {key[1]}: {note} ({peer['success_rate']:.1f} %), of {len(peers)} peer methods",
+                    setting=str(n), workload="reachable", start_policy="nominal", peer_name=str(key[0]))
 
 
 def single_solve(case: RobotCase, target: Target) -> Measured:
@@ -300,7 +303,10 @@ def single_solve(case: RobotCase, target: Target) -> Measured:
     if not path.numba:
         raise Unavailable(f"not supported: {target.path} has no single-call solve")
     T, frames = case.reachable.targets, case.reachable.frames
-    calls = [(np.ascontiguousarray(T[i]), path.adapter.single_solver(frames[i])) for i in case.sample]
+    # one sole's targets: its kernel compiles once per process and frame (tens of seconds)
+    sole = frames[case.sample[0]]
+    sample = [i for i in case.sample if frames[i] == sole]
+    calls = [(np.ascontiguousarray(T[i]), path.adapter.single_solver(sole)) for i in sample]
     q0 = np.ascontiguousarray(case.q0)
     fallback = path.adapter.kernels.FALLBACK
     for Ti, one in calls:
@@ -318,10 +324,10 @@ def single_solve(case: RobotCase, target: Target) -> Measured:
     times = times.min(axis=0)  # a call the scheduler interrupted is slower, never faster
     profile = ToleranceProfile("fast_targets", LM_TOL, LM_TOL)
     checked = ["failure_kind" not in independent_check(case.robot, q, frames[i], T[i], profile, 1e-6)
-               for q, i in zip(answers, case.sample)]
+               for q, i in zip(answers, sample)]
     rate = 100 * float(np.mean(checked))
     breakdown_rows(case, target, path, float(np.median(times)), float(np.median(iterations)))
-    return Measured(float(np.median(times)), note=f"{len(case.sample)} targets, each call timed alone (fastest "
+    return Measured(float(np.median(times)), note=f"{len(sample)} targets of {sole}, each call timed alone (fastest "
                     f"of {rounds} rounds); {rate:.2f} % pass the independent check; median {np.median(iterations):g} iterations "
                     f"(both runs of the fallback counted)",
                     setting="1", workload="reachable", start_policy="nominal")

@@ -16,7 +16,8 @@ from bench.profiles import PROFILES
 from bench.results import read_table
 from bench.runs.runner import RUN_META, STEPS
 
-TINY = replace(PROFILES["smoke"], name="tiny_shard_flow", conformance_configs=3, ik_reachable=2,
+# outcomes compared across runs: an IK time limit (and restarts budget) the machine load cannot reach
+TINY = replace(PROFILES["smoke"], name="tiny_shard_flow", ik_time_limit=10.0, conformance_configs=3, ik_reachable=2,
                ik_near_singular=1, ik_unreachable=1, timing_budget_s=0.001, timing_min_rounds=1,
                timing_max_rounds=1, batch_sizes=(1,), fast_configs=10, fast_repeats=1, fast_peer_targets=2,
                fast_compile_times=False)
@@ -37,7 +38,8 @@ def comparable(frame: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
     to the last bit: the order uses them to 6 digits, the comparison with a relative tolerance."""
     frame = frame[[c for c in frame.columns if not TIMING_COLUMN.search(c)]].copy()
     if {"unit", "value", "metric"} <= set(frame.columns):
-        timed = frame["unit"].isin(TIME_UNITS) | frame["metric"].astype(str).str.contains("time")
+        # a time, and a share solved within a wall-clock budget (ik_budget.csv): the clock decides them
+        timed = frame["unit"].isin(TIME_UNITS) | frame["metric"].astype(str).str.contains("time|within|budget")
         frame.loc[timed, "value"] = np.nan
     numeric = []
     for column in frame.columns:

@@ -179,7 +179,8 @@ def test_every_target_row_is_judged_from_its_measurements(op3_run):
     values = table[table["metric"].str.endswith(":value")]
     assert sorted(values["metric"].str.removesuffix(":value")) == sorted(t.id for t in on_op3)
     not_run = values[values["status"] != "ok"]
-    assert list(not_run["status"]) == ["not measured: the tracking step did not run"]
+    assert sorted(not_run["status"]) == ["not measured: the ik step did not run",  # no ik_summary.csv here
+                                         "not measured: the tracking step did not run"]
     assert assert_judged_from_measurements(table, targets) == len(on_op3) - len(not_run)
 
 
@@ -332,13 +333,13 @@ def test_frames_asked_for_join_the_soles():
 
 
 def test_multi_start_and_single_solve_targets_with_their_breakdown(op3_run):
-    """The multi-start LM's success and time against the fastest peer (its rows name the peer),
+    """The multi-start LM's success (its time against the fastest peer needs the ik step's table),
     the single-solve latency and the rows of where its time goes, which add up to the call."""
     out, frame, _ = op3_run
     success = parts(frame, "op3", "restart_success_numba")
     assert success["value"]["unit"] == "%" and 0 <= success["value"]["value"] <= 100
     time_rows = parts(frame, "op3", "restart_time_numba_vs_fastest_peer")
-    assert time_rows["peer_value"]["library"] == "pinocchio"  # the only peer selected
+    assert time_rows["value"]["status"] == "not measured: the ik step did not run"  # no ik_summary.csv here
     latency = parts(frame, "op3", "single_solve_latency_op3")["value"]
     assert 0 < latency["value"] < 1e-2 and "pass the independent check" in latency["note"]
     breakdown = frame[frame["metric"].str.startswith("single_solve_breakdown_")].set_index("metric")["value"]
@@ -367,3 +368,26 @@ def test_tracking_target_reads_the_tracking_table(tmp_path):
     case.out_dir = tmp_path / "nothing"
     with pytest.raises(ft.Unavailable, match="the tracking step did not run"):
         ft_ik.tracking_latency(case, target)
+
+
+def test_restart_time_reads_the_ik_table(tmp_path):
+    """With ik_summary.csv present: the multi-start LM's median time against the fastest peer that
+    reaches 99 % on the same reachable targets (a faster peer below 99 % is not the one)."""
+    from bench.results import summary_frame, summary_row, write_summary
+
+    def rows(library, method, success, median):
+        keys = dict(library=library, library_version="", robot="op3", operation="ik", method=method,
+                    setting="default", workload="reachable", start_policy="nominal")
+        return [summary_row(**keys, metric="success_rate", value=success, unit="%"),
+                summary_row(**keys, metric="time_median", value=median, unit="s"),
+                summary_row(**keys, metric="n_solves", value=40, unit="count")]
+    table = (rows("reference_fast_numba", "lm_fallback_restarts", 100.0, 3e-4) + rows("placo", "qp", 100.0, 2e-3)
+             + rows("roboticstoolbox", "lm_chan_restarts", 99.0, 4e-4) + rows("trac_ik", "speed", 95.0, 1e-4))
+    write_summary(summary_frame(table), tmp_path / "ik_summary.csv", {"step": "test"})
+    case = SimpleNamespace(out_dir=tmp_path, name="op3")
+    target = next(t for t in ft.load_targets()[0] if t.measure == "restart_time")
+    measured = ft_ik.restart_time(case, target)
+    assert (measured.value, measured.peer_value, measured.peer_name) == (3e-4, 4e-4, "roboticstoolbox")
+    case.out_dir = tmp_path / "nothing"
+    with pytest.raises(ft.Unavailable, match="the ik step did not run"):
+        ft_ik.restart_time(case, target)

@@ -23,7 +23,10 @@ TINY = {"budget_s": 0.001, "min_rounds": 1, "max_rounds": 2, "batch_sizes": [1]}
 
 
 def _pytest(tmp_path, *args, config=None):
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    # a user's shell: no step config, and none of this test run's pytest-xdist worker variables
+    # (pytest-benchmark turns itself off where it sees xdist at work)
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PYTEST_XDIST")}
+    env["PYTHONPATH"] = os.pathsep.join(sys.path)
     env.pop("BENCH_TIMING_CONFIG", None)
     if config is not None:
         env["BENCH_TIMING_CONFIG"] = json.dumps(config)

@@ -20,8 +20,9 @@ from bench.trajectories import Trajectory, build_trajectories, nominal_configura
 from robots import get_robot_spec
 
 # a tiny profile: 200 Hz, 30 ms trajectories, the walk of one single support
+# every tick of these short tracks runs (the smoke profile's budget per track would stop a slow library)
 TINY = dataclasses.replace(PROFILES["smoke"], tracking_rate_hz=200.0, tracking_seconds=0.03, tracking_walk_steps=1,
-                           tracking_modes=("converge",))
+                           tracking_modes=("converge",), tracking_track_budget_s=60.0)
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +39,7 @@ def _metric(rows, **keys):
 
 def test_closed_form_tracks_the_foot_lift_to_1e_9(op3):
     adapter, why = open_adapter("reference", op3)
-    profile = dataclasses.replace(TINY, tracking_modes=("closed_form",))
+    profile = dataclasses.replace(TINY, tracking_modes=("closed_form",), tracking_track_budget_s=60.0)  # every tick
     lift = build_trajectories(op3, 1000.0, 0.1, 1, names=("foot_lift",))
     frames, rows = track_library(adapter, op3, lift, profile)
     ticks = frames[0]
