@@ -38,9 +38,12 @@ def comparable(frame: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
     to the last bit: the order uses them to 6 digits, the comparison with a relative tolerance."""
     frame = frame[[c for c in frame.columns if not TIMING_COLUMN.search(c)]].copy()
     if {"unit", "value", "metric"} <= set(frame.columns):
-        # a time, and a share solved within a wall-clock budget (ik_budget.csv): the clock decides them
-        timed = frame["unit"].isin(TIME_UNITS) | frame["metric"].astype(str).str.contains("time|within|budget")
+        # a time, a share solved within a wall-clock budget (ik_budget.csv), pytest-benchmark's calibrated
+        # rounds: the clock decides them
+        timed = frame["unit"].isin(TIME_UNITS) | frame["metric"].astype(str).str.contains("time|within|budget|rounds")
         frame.loc[timed, "value"] = np.nan
+        if "status" in frame.columns:  # "not reached within 10 ms": the clock's verdict too
+            frame.loc[timed, "status"] = ""
     numeric = []
     for column in frame.columns:
         numbers = pd.to_numeric(frame[column], errors="coerce")
