@@ -9,6 +9,8 @@ from dataclasses import replace
 
 import numpy as np
 import pandas as pd
+
+from bench.adapters import ADAPTERS
 import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, NaNAdapter
 from results_folders import conformance_rows, metadata, timing_rows, write_folder
@@ -231,11 +233,15 @@ def test_end_to_end_two_shards_of_the_ik_and_conformance_steps_equal_one_run(tmp
     a, b = (sorted_frame(f, "conformance.csv", conformance_key).drop(columns=MACHINE_COLUMN) for f in (one, merged))
     pd.testing.assert_frame_equal(a, b)
     a, b = (sorted_frame(f, "ik_runs.csv", RUNS_KEY) for f in (one, merged))
+    # a multi-start method restarts until success, the clock or its start cap: its outcome is the clock's
+    multi = {m for cls in ADAPTERS.values() for m in cls.multi_start_methods}
+    a, b = (f[~f["method"].isin(multi)].reset_index(drop=True) for f in (a, b))
     steady = ["library", "method", "workload", "start_policy", "target_index", "success", "failure_kind",
               "position_error", "rotation_error", "limit_violation", "iterations"]
     assert len(a) > 0 and len(load_part(tmp_path / "s1", "ik_runs.csv").frame) < len(a)
     pd.testing.assert_frame_equal(a[steady], b[steady])
     a, b = (sorted_frame(f, "ik_summary.csv", SUMMARY_KEY) for f in (one, merged))
+    a, b = (f[~f["method"].isin(multi)].reset_index(drop=True) for f in (a, b))
     assert a[SUMMARY_KEY + ["status"]].equals(b[SUMMARY_KEY + ["status"]])
     for metric in ("n_solves", "success_rate", "limit_violation_rate", "position_error_max", "rotation_error_p95"):
         rows = a["metric"] == metric

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from bench.adapters import ADAPTERS
 import pytest
 
 from bench.cli import main
@@ -32,15 +34,20 @@ def tiny_profile(monkeypatch):
     monkeypatch.setitem(PROFILES, TINY.name, TINY)  # the CLI's --profile choices and merge's report read PROFILES
 
 
+MULTI_START = {m for cls in ADAPTERS.values() for m in cls.multi_start_methods}
+
+
 def comparable(frame: pd.DataFrame) -> tuple[pd.DataFrame, list[str]]:
     """(the table without its timings, rows in a canonical order; its numeric columns). The IK summary
     of a merge is recomputed from ik_runs.csv's 10 significant digits, so numbers agree to ~1e-9, not
     to the last bit: the order uses them to 6 digits, the comparison with a relative tolerance."""
     frame = frame[[c for c in frame.columns if not TIMING_COLUMN.search(c)]].copy()
+    if "method" in frame.columns:  # a multi-start method restarts until the clock says stop: its outcome is the clock's
+        frame = frame[~frame["method"].isin(MULTI_START)].copy()
     if {"unit", "value", "metric"} <= set(frame.columns):
         # a time, a share solved within a wall-clock budget (ik_budget.csv), pytest-benchmark's calibrated
-        # rounds: the clock decides them
-        timed = frame["unit"].isin(TIME_UNITS) | frame["metric"].astype(str).str.contains("time|within|budget|rounds")
+        # rounds and iterations per round: the clock decides them
+        timed = frame["unit"].isin(TIME_UNITS) | frame["metric"].astype(str).str.contains("time|within|budget|rounds|iterations")
         frame.loc[timed, "value"] = np.nan
         if "status" in frame.columns:  # "not reached within 10 ms": the clock's verdict too
             frame.loc[timed, "status"] = ""
