@@ -19,7 +19,7 @@ from bench.results import read_table
 from bench.runs.runner import RUN_META, STEPS
 
 # outcomes compared across runs: an IK time limit (and restarts budget) the machine load cannot reach
-TINY = replace(PROFILES["smoke"], name="tiny_shard_flow", ik_time_limit=10.0, conformance_configs=3, ik_reachable=2,
+TINY = replace(PROFILES["smoke"], name="tiny_shard_flow", ik_time_limit=10.0, tracking_track_budget_s=600.0, conformance_configs=3, ik_reachable=2,
                ik_near_singular=1, ik_unreachable=1, timing_budget_s=0.001, timing_min_rounds=1,
                timing_max_rounds=1, batch_sizes=(1,), fast_configs=10, fast_repeats=1, fast_peer_targets=2,
                fast_compile_times=False)
