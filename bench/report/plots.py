@@ -207,7 +207,11 @@ def _style_ik_axes(ax, times) -> None:
 
 
 def _figure_legend(fig, handles) -> None:
-    fig.tight_layout(rect=(0, 0.0, 1, 0.95))
+    # fixed margins, not tight_layout: the savefig of figure_png crops to the drawn content
+    # anyway, and tight_layout's extra draw of every panel's log ticks was half a plot's time
+    width, height = fig.get_size_inches()
+    fig.subplots_adjust(left=0.8 / width, right=1 - 0.2 / width, bottom=0.65 / height, top=1 - 0.6 / height,
+                        wspace=0.28, hspace=0.38)
     fig.legend(handles=handles, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=min(5, len(handles)),
                fontsize=8, frameon=False)
 

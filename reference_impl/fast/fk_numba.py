@@ -32,7 +32,8 @@ from numba.extending import intrinsic
 from .layout import PRISMATIC, REVOLUTE, Layout
 
 JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
-INLINE = dict(JIT, inline="always")  # helpers: inlined into the kernels (a call per link costs more than the link)
+INLINE = dict(JIT, forceinline=True)  # helpers: inlined by LLVM into the kernels (a call per link costs more than
+# the link); numba's own IR inlining (inline="always") made the same code but compiled 4x slower
 
 # -- sin and cos ---------------------------------------------------------------------------
 # Cody-Waite reduction by π/2 and the minimax kernels of fdlibm / musl (__sin, __cos,

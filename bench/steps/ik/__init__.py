@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import contextlib
 import shutil
+import time
 from pathlib import Path
 
 from ...measure.progress import ProgressLine
 from ...profiles import PROFILES
 from ...runs.context import RUNS_FLOAT_FORMAT, RunContext
 
+CHECKPOINT_S = 10.0  # seconds of finished groups gathered per checkpoint file
 SAMPLED_LIBRARY = "reference"  # the plain lecture reference: the profile's ik_reference_sample targets
 
 
@@ -40,15 +43,26 @@ def run_step(ctx: RunContext) -> list[Path]:
     profile = ctx.profile
     settings = IKProtocolSettings(profiles=profile.ik_tolerance_profiles, time_limit=profile.ik_time_limit)
     runs_csv, summary_csv = ctx.out / profile.ik_runs_file, ctx.out / "ik_summary.csv"
-    checkpoints = ctx.out / ".tmp-checkpoint"  # one CSV per finished group, each written atomically
+    checkpoints = ctx.out / ".tmp-checkpoint"  # finished groups, a CSV per flush, each written atomically
     previous = _previous_runs(runs_csv, checkpoints, ctx) if ctx.resume else None
+    unsaved: list[dict] = []  # finished groups not yet in a checkpoint file
+    last_flush = [time.perf_counter()]
 
-    def save_group(rows):
-        write_table(pd.DataFrame(rows), checkpoints / f"{group_id(rows[0])}.csv", {"step": "ik checkpoint"},
-                    RUNS_FLOAT_FORMAT)
+    def flush_checkpoint():
+        if unsaved:
+            write_table(pd.DataFrame(unsaved), checkpoints / f"{group_id(unsaved[0])}.csv",
+                        {"step": "ik checkpoint"}, RUNS_FLOAT_FORMAT)
+            unsaved.clear()
+        last_flush[0] = time.perf_counter()
+
+    def save_group(rows):  # a file per group cost more than many groups' solves; an interrupt loses ≤ CHECKPOINT_S
+        unsaved.extend(rows)
+        if time.perf_counter() - last_flush[0] >= CHECKPOINT_S:
+            flush_checkpoint()
 
     finished, status_rows = [], []
-    with single_thread():  # torch too: every library on one core (bench/measure/threads.py)
+    with single_thread(), contextlib.ExitStack() as on_exit:
+        on_exit.callback(flush_checkpoint)  # also on Ctrl-C: the groups finished so far stay resumable  # torch too: every library on one core (bench/measure/threads.py)
         for robot in ctx.robots:
             workloads = []
             for family in TARGET_FAMILIES:
