@@ -216,9 +216,10 @@ def test_merge_keeps_each_benchmark_machine_in_the_raw_timing_json(tmp_path):
 def test_end_to_end_two_shards_of_the_ik_and_conformance_steps_equal_one_run(tmp_path):
     """End to end: the real ik and conformance steps at tiny sizes, as two shards and as one run;
     the merged shards have the run's rows, counts, success rates and accuracy figures."""
-    # a time limit the load of a shared machine cannot reach: the outcomes, not the clock, are compared
+    # a time limit (20x the slowest one-start solve here) the load of a shared machine cannot reach: the
+    # outcomes, not the clock, are compared; the multi-start method restarts until it and is left out
     tiny = replace(PROFILES["quick"], conformance_configs=3, ik_reachable=2, ik_near_singular=1, ik_unreachable=1,
-                   ik_time_limit=10.0)
+                   ik_time_limit=1.0)
     libraries = ("reference", "pinocchio", "pytorch_kinematics_cuda")
     with open(os.devnull, "w") as quiet:
         for name, shard in (("one", None), ("s1", Shard(1, 2)), ("s2", Shard(2, 2))):
