@@ -125,7 +125,7 @@ def _figures(runs: pd.DataFrame, robot: str, out_dir: Path) -> list[str]:
     for keys, group in walk.groupby(GROUP, sort=False):
         labels.append(" ".join(keys))
         data.append(np.maximum(group["latency_s"].to_numpy(float) * 1e3, 1e-6))
-    ax.boxplot(data, vert=False, whis=(1, 99), showfliers=False)
+    ax.boxplot(data, orientation="horizontal", whis=(1, 99), showfliers=False)
     ax.set_yticks(range(1, len(labels) + 1), labels, fontsize=7)
     ax.set_xscale("log")
     ax.axvline(1e3 * np.median(np.diff(walk["t"].unique())), color="grey", ls=":", lw=1)

@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import os
-from dataclasses import replace
+import io
 from pathlib import Path
 
 import pandas as pd
@@ -350,15 +349,14 @@ def test_conformance_of_one_library_says_two_are_needed(tmp_path):
 
 
 def test_failing_section_is_reported_and_fails_the_step(synthetic, tmp_path, monkeypatch):
-    """A section raising on the data is named in REPORT.md and makes write_report (and the step) fail."""
+    """A section raising on the data is named in REPORT.md and makes the report step fail, saying which."""
     out = write_synthetic(tmp_path)
     monkeypatch.setattr(report_data, "EXTRA_SECTIONS", ("json:loads",))  # loads(Path) raises TypeError
-    with pytest.raises(report.ReportError, match="json:loads: TypeError"):
-        report.write_report(out)
+    progress = io.StringIO()
+    ctx = RunContext(out=out, profile=PROFILES["quick"], robots=(), libraries=(), seed=1, progress_stream=progress)
+    assert run_steps(ctx, [Step("report", "bench.report:run_step", "r")]) == 1
+    assert "report section(s) failed" in progress.getvalue() and "json:loads: TypeError" in progress.getvalue()
     assert "_Section json:loads could not be built: TypeError" in (out / "REPORT.md").read_text()
-    ctx = RunContext(out=out, profile=PROFILES["quick"], robots=(), libraries=(), seed=1)
-    with open(os.devnull, "w") as quiet:
-        assert run_steps(replace(ctx, progress_stream=quiet), [Step("report", "bench.report:run_step", "r")]) == 1
 
 
 def test_unimportable_section_module_is_an_error(tmp_path, monkeypatch):

@@ -3,23 +3,17 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
-from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 
-from bench.adapters import ADAPTERS
 import pytest
 from fake_adapters import FakeAdapter, LiarAdapter, NaNAdapter
 from results_folders import conformance_rows, metadata, timing_rows, write_folder
 
 from bench.adapters.base import AdapterUnavailable
-from bench.profiles import PROFILES
-from bench.runs.context import RUNS_FLOAT_FORMAT, RunContext
-from bench.steps.conformance import run_step as step_conformance
-from bench.steps.ik import run_step as step_ik
+from bench.runs.context import RUNS_FLOAT_FORMAT
 from bench.runs.compare import UNCHANGED, compare
 from bench.steps.ik.protocol import RUN_TEXT_COLUMNS, IKProtocolSettings, run_ik_protocol, summarize_runs
 from bench.runs.merge import MergeError, load_part, main_merge, merge
@@ -210,41 +204,3 @@ def test_merge_keeps_each_benchmark_machine_in_the_raw_timing_json(tmp_path):
     assert [(b["name"], b["extra_info"]["machine"]) for b in merged["benchmarks"]] == [("reference", "node1"),
                                                                                       ("pinocchio", "node2")]
     assert set(merged["machine_info_by_machine"]) == {"node1", "node2"}
-
-
-@pytest.mark.end_to_end
-def test_end_to_end_two_shards_of_the_ik_and_conformance_steps_equal_one_run(tmp_path):
-    """End to end: the real ik and conformance steps at tiny sizes, as two shards and as one run;
-    the merged shards have the run's rows, counts, success rates and accuracy figures."""
-    # a time limit (20x the slowest one-start solve here) the load of a shared machine cannot reach: the
-    # outcomes, not the clock, are compared; the multi-start method restarts until it and is left out
-    tiny = replace(PROFILES["quick"], conformance_configs=3, ik_reachable=2, ik_near_singular=1, ik_unreachable=1,
-                   ik_time_limit=1.0)
-    libraries = ("reference", "pinocchio", "pytorch_kinematics_cuda")
-    with open(os.devnull, "w") as quiet:
-        for name, shard in (("one", None), ("s1", Shard(1, 2)), ("s2", Shard(2, 2))):
-            ctx = RunContext(out=tmp_path / name, profile=tiny, robots=("op3",), libraries=libraries, seed=3,
-                             progress_stream=quiet, shard=shard)
-            ctx.out.mkdir()
-            step_conformance(ctx)
-            step_ik(ctx)
-    merge([tmp_path / "s1", tmp_path / "s2"], tmp_path / "merged")
-    one, merged = tmp_path / "one", tmp_path / "merged"
-    conformance_key = ["library_a", "library_b", "robot", "quantity", "statistic"]
-    a, b = (sorted_frame(f, "conformance.csv", conformance_key).drop(columns=MACHINE_COLUMN) for f in (one, merged))
-    pd.testing.assert_frame_equal(a, b)
-    a, b = (sorted_frame(f, "ik_runs.csv", RUNS_KEY) for f in (one, merged))
-    # a multi-start method restarts until success, the clock or its start cap: its outcome is the clock's
-    multi = {m for cls in ADAPTERS.values() for m in cls.multi_start_methods}
-    a, b = (f[~f["method"].isin(multi)].reset_index(drop=True) for f in (a, b))
-    steady = ["library", "method", "workload", "start_policy", "target_index", "success", "failure_kind",
-              "position_error", "rotation_error", "limit_violation", "iterations"]
-    assert len(a) > 0 and len(load_part(tmp_path / "s1", "ik_runs.csv").frame) < len(a)
-    pd.testing.assert_frame_equal(a[steady], b[steady])
-    a, b = (sorted_frame(f, "ik_summary.csv", SUMMARY_KEY) for f in (one, merged))
-    a, b = (f[~f["method"].isin(multi)].reset_index(drop=True) for f in (a, b))
-    assert a[SUMMARY_KEY + ["status"]].equals(b[SUMMARY_KEY + ["status"]])
-    for metric in ("n_solves", "success_rate", "limit_violation_rate", "position_error_max", "rotation_error_p95"):
-        rows = a["metric"] == metric
-        np.testing.assert_allclose(b["value"][rows], a["value"][rows], rtol=1e-9, err_msg=metric)
-    assert (tmp_path / "merged" / "REPORT.md").is_file()

@@ -92,6 +92,9 @@ def test_sharded_and_merged_equals_one_run(one_run, tmp_path, count, capsys):
     merged = tmp_path / "merged"
     assert main(["merge", *map(str, shards), "--out", str(merged)]) == 0, capsys.readouterr().err
 
+    single_ik_rows = len(read_table(one_run / "ik_runs.csv"))
+    assert all(len(read_table(out / "ik_runs.csv")) < single_ik_rows for out in shards)  # each solved a part
+
     tables = sorted(p.name for p in one_run.glob("*.csv"))
     assert sorted(p.name for p in merged.glob("*.csv")) == tables
     assert {"conformance.csv", "timing.csv", "ik_runs.csv", "ik_summary.csv", "scaling.csv",
