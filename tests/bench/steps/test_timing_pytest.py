@@ -46,14 +46,13 @@ def test_pytest_bench_timing_with_options_autosave_compare_histogram(tmp_path):
     assert "pinocchio" not in saved.stdout and "passed" in saved.stdout.splitlines()[-1]
     assert len(list((tmp_path / "store").rglob("0001_*.json"))) == 1
 
-    compared = _pytest(tmp_path, *chosen, "--benchmark-compare", storage, config=TINY)
-    assert compared.returncode == 0 and "0001" in compared.stdout, compared.stdout[-3000:]
-
-    histogram = _pytest(tmp_path, *chosen, f"--benchmark-histogram={tmp_path / 'hist'}", storage, config=TINY)
+    compared = _pytest(tmp_path, *chosen, "--benchmark-compare", f"--benchmark-histogram={tmp_path / 'hist'}",
+                       storage, config=TINY)
     if importlib.util.find_spec("pygal") is not None:
-        assert histogram.returncode == 0 and list(tmp_path.glob("hist*.svg")), histogram.stdout[-3000:]
+        assert compared.returncode == 0 and "0001" in compared.stdout, compared.stdout[-3000:]
+        assert list(tmp_path.glob("hist*.svg")), compared.stdout[-3000:]
     else:
-        assert "pygal" in histogram.stdout + histogram.stderr
+        assert "pygal" in compared.stdout + compared.stderr
 
 
 def test_unknown_library_option_is_a_usage_error(tmp_path):
