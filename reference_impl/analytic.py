@@ -76,7 +76,8 @@ class LegGeometry:
         if joints is not None and tuple(joints) != names:
             raise ValueError(f"the route to '{foot}' has joints {names}, not {tuple(joints)}")
         if len(movable) != 6 or route[:6] != movable:
-            raise ValueError(f"'{foot}': expected 6 revolute joints then fixed ones, got {names}")
+            found = tuple(link.joint_name + ("" if link.is_movable else " (fixed)") for link in route)
+            raise ValueError(f"'{foot}': expected 6 revolute joints then fixed ones, got {found}")
         signs = np.array([_axis_sign(link, axis) for link, axis in zip(movable, AXES)])
         yaw, roll, pitch, knee, ankle, ankle_roll = (link.b for link in movable)
         y_offsets = pitch[1] + knee[1] + ankle[1] + ankle_roll[1]
