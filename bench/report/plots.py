@@ -17,6 +17,9 @@ import math
 import matplotlib
 
 matplotlib.use("Agg")
+# titles at the top of their panel: no panel has a top axis, and placing them "automatically" redraws
+# every panel's tick labels per title (a fifth of a many-panel figure's time)
+matplotlib.rcParams["axes.titley"] = 1.0
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pandas as pd  # noqa: E402
