@@ -112,7 +112,7 @@ def resolve_robot(robot: str | Path, base: str | None = None, feet: tuple[str, s
     text = str(robot)
     if text in robot_names():
         spec = _registered(text, base, feet)
-    elif Path(text).suffix in DESCRIPTION_SUFFIXES or Path(text).exists():
+    elif Path(text).suffix in DESCRIPTION_SUFFIXES or Path(text).is_file():  # a folder of that name is no robot file
         path = Path(text)
         if not path.is_file():
             raise ValueError(f"robot file {text!r} does not exist")

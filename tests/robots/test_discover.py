@@ -177,6 +177,15 @@ def test_unknown_robot_names_what_is_accepted():
         resolve_robot("op4")
 
 
+@needs_erd
+def test_a_folder_named_like_a_robot_is_not_taken_for_its_file(tmp_path, monkeypatch):
+    """`--robot talos` where the working directory holds a folder `talos` (a results folder, say) is
+    the example-robot-data robot, not a missing robot file."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "talos").mkdir()
+    assert resolve_robot("talos").source.name == "talos_reduced.urdf"
+
+
 def test_seven_joint_legs_are_redundant_full_pose_legs(tmp_path):
     """A leg of more than six joints gets 6-D pose targets (redundant), and the lecture's LM reaches one."""
     from reference_impl import solve_ik
