@@ -46,23 +46,25 @@ def run_step(ctx: RunContext) -> list[Path]:
     checkpoints = ctx.out / ".tmp-checkpoint"  # finished groups, a CSV per flush, each written atomically
     previous = _previous_runs(runs_csv, checkpoints, ctx) if ctx.resume else None
     unsaved: list[dict] = []  # finished groups not yet in a checkpoint file
-    last_flush = [time.perf_counter()]
+    last_flush = time.perf_counter()
 
     def flush_checkpoint():
+        nonlocal last_flush
         if unsaved:
             write_table(pd.DataFrame(unsaved), checkpoints / f"{group_id(unsaved[0])}.csv",
                         {"step": "ik checkpoint"}, RUNS_FLOAT_FORMAT)
             unsaved.clear()
-        last_flush[0] = time.perf_counter()
+        last_flush = time.perf_counter()
 
     def save_group(rows):  # a file per group cost more than many groups' solves; an interrupt loses ≤ CHECKPOINT_S
         unsaved.extend(rows)
-        if time.perf_counter() - last_flush[0] >= CHECKPOINT_S:
+        if time.perf_counter() - last_flush >= CHECKPOINT_S:
             flush_checkpoint()
 
     finished, status_rows = [], []
+    # torch too: every library on one core (bench/measure/threads.py)
     with single_thread(), contextlib.ExitStack() as on_exit:
-        on_exit.callback(flush_checkpoint)  # also on Ctrl-C: the groups finished so far stay resumable  # torch too: every library on one core (bench/measure/threads.py)
+        on_exit.callback(flush_checkpoint)  # also on Ctrl-C: the groups finished so far stay resumable
         for robot in ctx.robots:
             workloads = []
             for family in TARGET_FAMILIES:

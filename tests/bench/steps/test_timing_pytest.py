@@ -46,13 +46,16 @@ def test_pytest_bench_timing_with_options_autosave_compare_histogram(tmp_path):
     assert "pinocchio" not in saved.stdout and "passed" in saved.stdout.splitlines()[-1]
     assert len(list((tmp_path / "store").rglob("0001_*.json"))) == 1
 
-    compared = _pytest(tmp_path, *chosen, "--benchmark-compare", f"--benchmark-histogram={tmp_path / 'hist'}",
-                       storage, config=TINY)
-    if importlib.util.find_spec("pygal") is not None:
+    histogram = f"--benchmark-histogram={tmp_path / 'hist'}"
+    if importlib.util.find_spec("pygal") is not None:  # compare and histogram in one run
+        compared = _pytest(tmp_path, *chosen, "--benchmark-compare", histogram, storage, config=TINY)
         assert compared.returncode == 0 and "0001" in compared.stdout, compared.stdout[-3000:]
         assert list(tmp_path.glob("hist*.svg")), compared.stdout[-3000:]
-    else:
-        assert "pygal" in compared.stdout + compared.stderr
+    else:  # without pygal the histogram run fails: compare on its own
+        compared = _pytest(tmp_path, *chosen, "--benchmark-compare", storage, config=TINY)
+        assert compared.returncode == 0 and "0001" in compared.stdout, compared.stdout[-3000:]
+        drawn = _pytest(tmp_path, *chosen, histogram, storage, config=TINY)
+        assert "pygal" in drawn.stdout + drawn.stderr
 
 
 def test_unknown_library_option_is_a_usage_error(tmp_path):
