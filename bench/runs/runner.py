@@ -144,10 +144,12 @@ def _interrupted(ctx: RunContext, step: Step, written: list[Path]) -> None:
     if written:
         lines.append(f"   complete files of the steps before it: {', '.join(_shown(p) for p in written)}")
     checkpoints = ctx.out / ".tmp-checkpoint"
-    groups = len(list(checkpoints.glob("*.csv"))) if checkpoints.is_dir() else 0
-    if groups:
-        lines.append(f"   the IK step saved {groups} finished groups in {_shown(checkpoints)}: rerun the same "
-                     "command with --resume to go on from there (the ik step alone: python -m bench ik --resume ...)")
+    # a checkpoint file holds the groups finished within the ik step's CHECKPOINT_S, not one group
+    files = len(list(checkpoints.glob("*.csv"))) if checkpoints.is_dir() else 0
+    if files:
+        lines.append(f"   the IK step saved {files} checkpoint file(s) of finished groups in {_shown(checkpoints)}: "
+                     "rerun the same command with --resume to go on from there (the ik step alone: "
+                     "python -m bench ik --resume ...)")
     lines.append("   files of this step and of the steps after it were not written; the report shows the old ones "
                  "or 'not run yet' (rebuild it with python -m bench report)")
     print("\n".join(lines), file=ctx.progress_stream, flush=True)

@@ -101,7 +101,7 @@ def test_interrupted_run_says_what_is_there_and_how_to_resume(tmp_path, capsys, 
     with pytest.raises(KeyboardInterrupt):
         run_steps(ctx, [Step("report", "bench.report:run_step", "r"), Step("ik", "bench.cli:_fake_interrupt", "i")])
     err = capsys.readouterr().err
-    assert "ik: interrupted" in err and "REPORT.md" in err and "--resume" in err and "1 finished groups" in err
+    assert "ik: interrupted" in err and "REPORT.md" in err and "--resume" in err and "1 checkpoint file(s) of finished groups" in err
 
 
 def test_conformance_with_one_library_says_two_are_needed(tmp_path, capsys):
