@@ -113,10 +113,16 @@ def _start_handles() -> list[Line2D]:
                    label=f"{policy} start") for policy, filled in START_FILL.items()]
 
 
-def _point(ax, time_s: float, success: float, color, marker: str, policy: str) -> None:
-    filled = START_FILL.get(policy, True)
-    ax.scatter([time_s], [success], marker=marker, s=46, linewidths=1.4, edgecolors=[color],
-               facecolors=[color] if filled else ["none"], zorder=3)
+def _points(ax, points) -> None:
+    """Scatter (time_s, success, color, marker, start policy) points: one scatter call per marker
+    (hundreds of one-point scatters cost seconds to build and draw); filled = nominal start."""
+    by_marker: dict[str, list] = {}
+    for point in points:
+        by_marker.setdefault(point[3], []).append(point)
+    for marker, group in by_marker.items():
+        ax.scatter([p[0] for p in group], [p[1] for p in group], marker=marker, s=46, linewidths=1.4,
+                   edgecolors=[p[2] for p in group],
+                   facecolors=[p[2] if START_FILL.get(p[4], True) else "none" for p in group], zorder=3)
 
 
 # -- IK ------------------------------------------------------------------------------------
@@ -156,9 +162,8 @@ def ik_overview_figure(summary: pd.DataFrame, robot: str, profile: str, colors: 
     fig, axes = _panels(len(workloads))
     for ax, workload in zip(axes, workloads):
         part = best[best["workload"] == workload]
-        for row in part.itertuples():
-            _point(ax, row.time_median, row.success_rate, colors.get(row.library, "0.5"),
-                   library_marker(row.library, colors), row.start_policy)
+        _points(ax, [(row.time_median, row.success_rate, colors.get(row.library, "0.5"),
+                      library_marker(row.library, colors), row.start_policy) for row in part.itertuples()])
         ax.set_title(f"{workload} targets", fontsize=10)
         _style_ik_axes(ax, best["time_median"])
     libraries = [lib for lib in colors if lib in set(best["library"])]
@@ -184,9 +189,8 @@ def ik_methods_figure(summary: pd.DataFrame, robot: str, profile: str, colors: d
         part = wide[wide["library"] == library]
         methods = list(dict.fromkeys(part["method"]))
         method_colors = library_colors(methods)
-        for row in part.itertuples():
-            _point(ax, row.time_median, row.success_rate, method_colors[row.method], workload_marker[row.workload],
-                   row.start_policy)
+        _points(ax, [(row.time_median, row.success_rate, method_colors[row.method], workload_marker[row.workload],
+                      row.start_policy) for row in part.itertuples()])
         ax.legend(handles=[Line2D([], [], marker="s", linestyle="", color=method_colors[m], label=m)
                            for m in methods], fontsize=7, loc="best", title="method", title_fontsize=7)
         ax.set_title(library, fontsize=10, color=colors.get(library, "black"))
