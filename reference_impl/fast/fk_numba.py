@@ -29,11 +29,13 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from .layout import PRISMATIC, REVOLUTE, Layout
+from .layout import PRISMATIC, REVOLUTE, Layout, read_only
 
 JIT = dict(cache=True, fastmath=False, nogil=True, error_model="numpy")
-INLINE = dict(JIT, forceinline=True)  # helpers: inlined by LLVM into the kernels (a call per link costs more than
-# the link); numba's own IR inlining (inline="always") made the same code but compiled 4x slower
+# helpers: inlined by LLVM into the kernels (a call per link costs more than the link); numba's own IR
+# inlining (inline="always") made the same code but compiled 4x slower. Not cached on their own: a cached
+# kernel holds their code, so saving them too only slowed the first compile
+INLINE = dict(JIT, forceinline=True, cache=False)
 
 # -- sin and cos ---------------------------------------------------------------------------
 # Cody-Waite reduction by π/2 and the minimax kernels of fdlibm / musl (__sin, __cos,
@@ -240,7 +242,9 @@ BLOCK = 256  # configurations per block: their sin and cos stay in cache (no N-s
 @njit(**INLINE)
 def _block_sincos(Q, n0, n1, SC):
     """SC[:, :n1 − n0] = sin, cos and value of Q[n0:n1] (sin and cos by one vectorised loop)."""
-    SC[2, : n1 - n0] = Q[n0:n1]
+    for i in range(n1 - n0):  # element by element: a slice assignment compiles seconds of shape checks
+        for k in range(Q.shape[1]):
+            SC[2, i, k] = Q[n0 + i, k]
     sincos_into(SC[2, : n1 - n0].ravel(), SC[0, : n1 - n0].ravel(), SC[1, : n1 - n0].ravel())
 
 
@@ -319,9 +323,9 @@ def fk_batch(layout: Layout, Q, out=None, links=None) -> tuple[np.ndarray, np.nd
     shape = (Q.shape[0], layout.n_links if keep is None else len(keep), 3, 4)
     T = np.empty(shape) if out is None else _poses_of(out, shape)
     if keep is None:
-        _fk_batch(Q, T, np.arange(1, layout.n_links), *model(layout))
+        _fk_batch(Q, T, read_only(np.arange(1, layout.n_links)), *model(layout))
     else:
-        chain = np.unique(np.concatenate([layout.chain(name) for name in links] + [np.zeros(0, np.int64)]))
+        chain = read_only(np.unique(np.concatenate([layout.chain(name) for name in links] + [np.zeros(0, np.int64)])))
         _fk_batch_select(Q, T, chain, keep, *model(layout))
     return T[..., 3], T[..., :3]
 
@@ -388,8 +392,9 @@ _SINGLE_KERNELS: dict = {}  # (link, the layout's arrays) -> the two compiled ke
 def _single_kernels(layout: Layout, link: str):
     """Two kernels specialised to (layout, link); the captured arrays become constants.
 
-    numba cannot cache such kernels on disk, so each compiles on its first call (seconds); a
-    second SingleCall of the same robot and link in the same process reuses them."""
+    Each compiles on its first call (seconds) and is cached on disk under the values it captures,
+    so a later process of the same robot and link loads it; a second SingleCall of the same robot
+    and link in the same process reuses them."""
     arrays = model(layout)
     key = (link, tuple(layout.link_names), layout.axis.tobytes(),
            *(np.ascontiguousarray(a).tobytes() for a in arrays))
@@ -398,31 +403,36 @@ def _single_kernels(layout: Layout, link: str):
     return _SINGLE_KERNELS[key]
 
 
+@njit(**INLINE)
+def _single_sines(q, SC, columns):
+    """SC[:, 0, col] = sin, cos and value of q[col] for the given columns."""
+    for col in columns:
+        SC[2, 0, col] = q[col]
+        SC[0, 0, col], SC[1, 0, col] = sincos(q[col])
+
+
 def _compile_single_kernels(layout: Layout, link: str, arrays):
     parent, column, joint, aligned, sign, b, C0, C1, C2, slide = arrays
-    axis, links, chain, route = layout.axis, np.arange(1, layout.n_links), layout.chain(link), layout.route(link)
-    all_columns, route_columns = layout.column[layout.column >= 0], layout.column[route]
-    target, L, dof, n_J = layout.link_index(link), layout.n_links, layout.dof, 6 * layout.dof
-
-    @njit(**INLINE)
-    def sines(q, SC, columns):
-        for col in columns:
-            SC[2, 0, col] = q[col]
-            SC[0, 0, col], SC[1, 0, col] = sincos(q[col])
+    axis, links, chain, route = layout.axis, read_only(np.arange(1, layout.n_links)), layout.chain(link), layout.route(link)
+    all_columns, route_columns = read_only(layout.column[layout.column >= 0]), read_only(layout.column[route])
+    L, dof, n_J = layout.n_links, layout.dof, 6 * layout.dof
+    # the kernels capture only arrays and numbers (no compiled function), so numba's disk cache, which
+    # keys a closure by its captured values, finds them again; the target index sits in an array, so
+    # that the helpers see an int64 and not a constant (their code is then shared by every link)
+    target_cell = np.array([layout.link_index(link)], dtype=np.int64)
 
     @njit(**JIT)
     def fk_one(work, q):
         T, SC = work[: 12 * L].reshape((1, L, 3, 4)), work[12 * L:].reshape((3, 1, dof))
-        sines(q, SC, all_columns)
+        _single_sines(q, SC, all_columns)
         chain_poses(0, SC, 0, T, links, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
 
     @njit(**JIT)
     def jacobian_one(work, q):
         J, T = work[:n_J].reshape((1, 6, dof)), work[n_J: n_J + 12 * L].reshape((1, L, 3, 4))
         SC = work[n_J + 12 * L:].reshape((3, 1, dof))
-        sines(q, SC, route_columns)
+        _single_sines(q, SC, route_columns)
         chain_poses(0, SC, 0, T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
-        jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
+        jacobian_columns(0, J, 0, T, target_cell[0], route, column, joint, axis)
 
     return fk_one, jacobian_one
-

@@ -15,6 +15,7 @@ times the first calls on their own rows (compile_all), never inside a timing.
 from __future__ import annotations
 
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -22,12 +23,12 @@ from .analytic_numba import leg_ik_batch
 from .fk_numba import (BLOCK, INLINE, JIT, PREFETCH_AHEAD, SINCOS_LIMIT, SingleCall, chain_poses, fk_batch,
                        jacobian_batch, jacobian_columns, model, prefetch_row, sincos, sincos_into)
 from .layout import Layout
-from .lm_numba import PROBE_PARTS, lm_batch_solve, probe_seconds
+from .lm_numba import PROBE_PARTS, compile_probe, lm_batch_solve, probe_seconds
 from .lm_single_numba import FALLBACK, INTERIOR, PLAIN, SingleSolve, call_overhead_seconds, valid_input
 
-__all__ = ["BLOCK", "FALLBACK", "INTERIOR", "PLAIN", "PROBE_PARTS", "call_overhead_seconds", "probe_seconds", "INLINE", "JIT", "PREFETCH_AHEAD", "SINCOS_LIMIT", "SingleCall", "SingleSolve", "chain_poses",
+__all__ = ["BLOCK", "FALLBACK", "INTERIOR", "PLAIN", "PROBE_PARTS", "call_overhead_seconds", "compile_probe", "probe_seconds", "INLINE", "JIT", "PREFETCH_AHEAD", "SINCOS_LIMIT", "SingleCall", "SingleSolve", "chain_poses",
            "compile_all", "fk_batch", "jacobian_batch", "jacobian_columns", "leg_ik_batch", "lm_batch_solve", "model",
-           "prefetch_row", "sincos", "sincos_into", "valid_input"]
+           "ik_kernels_cached", "prefetch_row", "sincos", "sincos_into", "valid_input"]
 
 
 # -- compile time ------------------------------------------------------------------------------
@@ -57,3 +58,15 @@ def compile_all(layout: Layout, link: str) -> dict[str, float]:
     times["single"] = one
     return times
 
+
+
+def ik_kernels_cached() -> bool:
+    """Whether numba's disk cache holds an index for the batched LM kernel (written by an earlier
+    process): a first run of a checkout has none. Reads numba's cache object; False where that
+    is not as expected (numba's internals changed), which only costs a compile."""
+    from . import lm_numba
+
+    try:
+        return Path(lm_numba._lm_batch._cache._cache_file._index_path).is_file()
+    except AttributeError:
+        return False

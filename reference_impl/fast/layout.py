@@ -32,10 +32,12 @@ FIXED, REVOLUTE, PRISMATIC = 0, 1, 2
 JOINT_CODES = {"fixed": FIXED, "revolute": REVOLUTE, "continuous": REVOLUTE, "prismatic": PRISMATIC}
 
 
-def _read_only(array) -> np.ndarray:
-    array = np.ascontiguousarray(array)
-    array.setflags(write=False)
-    return array
+def read_only(array) -> np.ndarray:
+    """A read-only C-contiguous view of array (its own flags untouched): every array the kernels
+    take is read-only, because numba compiles a kernel again for a writable array of the same type."""
+    view = np.ascontiguousarray(array).view()
+    view.flags.writeable = False
+    return view
 
 
 @dataclass(frozen=True, eq=False)
@@ -89,13 +91,14 @@ class Layout:
             raise ValueError(f"unknown link '{link}' in robot '{self.robot_name}'") from None
 
     def route(self, link: str) -> np.ndarray:
-        """Movable links from the root to link (root side first): FindRoute, movable only."""
+        """Movable links from the root to link (root side first): FindRoute, movable only.
+        Read-only, like every index array the kernels take (numba types a writable array apart)."""
         j, route = self.link_index(link), []
         while j > 0:
             if self.joint[j] != FIXED:
                 route.append(j)
             j = int(self.parent[j])
-        return np.array(route[::-1], dtype=np.int64)
+        return read_only(np.array(route[::-1], dtype=np.int64))
 
     def route_columns(self, link: str) -> np.ndarray:
         """q columns of route(link): the Jacobian's non-zero columns, in route order."""
@@ -107,7 +110,7 @@ class Layout:
         while j > 0:
             chain.append(j)
             j = int(self.parent[j])
-        return np.array(chain[::-1], dtype=np.int64)
+        return read_only(np.array(chain[::-1], dtype=np.int64))
 
     def check_batch(self, Q) -> np.ndarray:
         """Q as a finite float64 C-contiguous array (N, dof), or ValueError naming the problem."""
@@ -160,17 +163,17 @@ def compile_layout(robot) -> Layout:
         robot_name=robot.name,
         link_names=tuple(robot.link_names),
         joint_names=tuple(robot.joint_names),
-        parent=_read_only(parent),
-        column=_read_only(column),
-        joint=_read_only(joint),
-        b=_read_only([link.b for link in links]),
-        C0=_read_only(C0),
-        C1=_read_only(C1),
-        C2=_read_only(C2),
-        slide=_read_only(slide),
-        axis=_read_only([link.a for link in links]),
-        aligned=_read_only(aligned),
-        sign=_read_only(sign),
-        lower=_read_only(lower),
-        upper=_read_only(upper),
+        parent=read_only(parent),
+        column=read_only(column),
+        joint=read_only(joint),
+        b=read_only([link.b for link in links]),
+        C0=read_only(C0),
+        C1=read_only(C1),
+        C2=read_only(C2),
+        slide=read_only(slide),
+        axis=read_only([link.a for link in links]),
+        aligned=read_only(aligned),
+        sign=read_only(sign),
+        lower=read_only(lower),
+        upper=read_only(upper),
     )

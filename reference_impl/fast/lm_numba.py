@@ -15,7 +15,7 @@ from numba import njit
 from .. import ik_limits
 from . import analytic_batch, analytic_numba, lm_batch  # noqa: F401 - analytic_numba: the scalar `select`
 from .fk_numba import INLINE, JIT, chain_poses, jacobian_columns, model, sincos
-from .layout import Layout
+from .layout import Layout, read_only
 
 # -- Levenberg-Marquardt -----------------------------------------------------------------------
 _rotation_log = njit(**INLINE)(lm_batch.rotation_log)
@@ -191,12 +191,14 @@ def _lm_batch(targets, Q, converged, iterations, error_norm, W_E, w_bar, tol, ma
     e, We, WJ, W, sw = np.empty(6), np.empty(6), np.empty((6, k)), W_E.copy(), np.ones(6)
     H, g, E, du, dl = np.empty((k, k)), np.empty(k), np.empty((3, 3)), np.empty(k), np.empty(k)
     for t in range(Q.shape[0]):
-        SC[2, 0, :] = Q[t]
+        for i in range(dof):  # element by element: a slice assignment compiles seconds of shape checks
+            SC[2, 0, i] = Q[t, i]
         converged[t], iterations[t], error_norm[t] = lm_loop(
             SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl, targets[t], W_E, w_bar, tol, max_iter, interior, mu0,
             mu_min, bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain, route, target,
             parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis)
-        Q[t] = SC[2, 0]
+        for i in range(dof):
+            Q[t, i] = SC[2, 0, i]
 
 
 def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=None, tol: float = 1e-10,
@@ -219,8 +221,10 @@ def lm_batch_solve(layout: Layout, link: str, targets, q0, *, W_E=None, w_bar=No
         constants = (*lm_batch.interior_constants(layout, link, limits), limits.rot0, limits.rot_growth,
                      limits.mu_decay, limits.energy, limits.boundary)
         Q = lm_batch.start_inside(plan, Q)
-    _lm_batch(T, Q, converged, iterations, error_norm, W, w, float(tol), int(max_iter), interior, *constants,
-              plan.lower, plan.upper, plan.chain, plan.route, plan.target, *model(layout), layout.axis)
+    # read-only like SingleSolve's constants: one lm_loop signature for both
+    _lm_batch(T, Q, converged, iterations, error_norm, read_only(W), w, float(tol), int(max_iter), interior,
+              *constants, read_only(plan.lower), read_only(plan.upper), plan.chain, plan.route, plan.target,
+              *model(layout), layout.axis)
     return lm_batch.finish(layout, plan, Q, converged, iterations, error_norm)
 
 
@@ -238,10 +242,15 @@ def lm_probe(part, reps, q0, Tt, W_E, w_bar, chain, route, target, parent, colum
     Returns a number of the results, so that nothing is optimised away."""
     dof, L, k = q0.shape[0], parent.shape[0], route.shape[0]
     SC = np.zeros((3, 1, dof))
-    SC[2, 0, :] = q0
+    for i in range(dof):
+        SC[2, 0, i] = q0[i]
     T, J = np.empty((1, L, 3, 4)), np.zeros((1, 6, dof))
     e, We, WJ, E = np.empty(6), np.empty(6), np.empty((6, k)), np.empty((3, 3))
     H, g = np.empty((k, k)), np.empty(k)
+    W = np.empty((6, 6))  # writable, as lm_loop's W: one compiled _normal_equations serves both
+    for r in range(6):
+        for c in range(6):
+            W[r, c] = W_E[r, c]
     diagonal = True
     for r in range(6):
         for c in range(6):
@@ -258,12 +267,23 @@ def lm_probe(part, reps, q0, Tt, W_E, w_bar, chain, route, target, parent, colum
             jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
             acc += J[0, 0, column[route[0]]]
         else:
-            energy = _normal_equations(J, e, W_E, We, WJ, H, g, route, column, diagonal)
+            energy = _normal_equations(J, e, W, We, WJ, H, g, route, column, diagonal)
             for m in range(k):
                 H[m, m] += energy + w_bar
             _cholesky_solve(H, g, k)
             acc += g[0]
     return acc
+
+
+def _probe_args(layout: Layout, link: str, q0, target) -> tuple:
+    plan = lm_batch.lm_plan(layout, link)
+    return (np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(target, dtype=float), read_only(plan.W_E),
+            plan.w_bar, plan.chain, plan.route, plan.target, *model(layout), layout.axis)
+
+
+def compile_probe(layout: Layout, link: str, q0, target) -> None:
+    """Compile lm_probe (its first call), without timing anything."""
+    lm_probe(0, 1, *_probe_args(layout, link, q0, target))
 
 
 def probe_seconds(layout: Layout, link: str, q0, target, reps: int = 1000, rounds: int = 15) -> dict[str, float]:
@@ -272,9 +292,7 @@ def probe_seconds(layout: Layout, link: str, q0, target, reps: int = 1000, round
     `rounds` short rounds of `reps` (a round the scheduler interrupts is slower, never faster)."""
     import time
 
-    plan = lm_batch.lm_plan(layout, link)
-    args = (np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(target, dtype=float), plan.W_E, plan.w_bar,
-            plan.chain, plan.route, plan.target, *model(layout), layout.axis)
+    args = _probe_args(layout, link, q0, target)
     times = {}
     for part, name in enumerate(PROBE_PARTS):
         lm_probe(part, 1, *args)  # compile / warm

@@ -36,7 +36,7 @@ from numba import njit
 from .. import ik_limits
 from . import lm_batch
 from .fk_numba import INLINE, JIT, model
-from .layout import Layout
+from .layout import Layout, read_only
 from .lm_numba import lm_loop
 
 PLAIN, INTERIOR, FALLBACK = 0, 1, 2  # the mode of a call: ik.lm_step, InteriorLimits, the two in turn
@@ -149,86 +149,95 @@ class SingleSolve:
         return ok
 
 
+# the parts of SingleSolve's work buffer, in order; row i of the kernel's offset table is part i's [start, end)
+BUFFERS = ("params", "SC", "T", "J", "e", "We", "WJ", "W", "sw", "H", "g", "E", "du", "dl")
+_PARAMS, _SC, _T, _J, _E, _WE, _WJ, _W, _SW, _H, _G, _ROT, _DU, _DL = range(len(BUFFERS))
+
+
+@njit(**INLINE)
+def _part(work, at, i):
+    return work[at[i, 0]:at[i, 1]]
+
+
+@njit(**INLINE)
+def _run(work, SC, q0, Tt, use_interior, at, c, W_E, inside_lo, inside_hi, lower, upper, chain, route, target,
+         parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis):
+    """One run from q0: lm_loop; (converged, iterations, ‖e‖). SC[2, 0] holds the iterate.
+    at: the work buffer's offset table; c: w̄ and the InteriorLimits constants (_solve_kernel)."""
+    dof, L, k = q0.shape[0], parent.shape[0], route.shape[0]
+    for i in range(dof):
+        SC[2, 0, i] = q0[i]
+    if use_interior:  # ik_limits.interior_start on the route
+        for m in range(k):
+            col = column[route[m]]
+            SC[2, 0, col] = min(max(SC[2, 0, col], inside_lo[m]), inside_hi[m])
+    W, sw = _part(work, at, _W).reshape((6, 6)), _part(work, at, _SW)
+    for r in range(6):
+        sw[r] = 1.0
+        for col in range(6):
+            W[r, col] = W_E[r, col]
+    p0 = at[_PARAMS, 0]
+    return lm_loop(SC, _part(work, at, _T).reshape((1, L, 3, 4)), _part(work, at, _J).reshape((1, 6, dof)),
+                   _part(work, at, _E), _part(work, at, _WE), _part(work, at, _WJ).reshape((6, k)), W, sw,
+                   _part(work, at, _H).reshape((k, k)), _part(work, at, _G), _part(work, at, _ROT).reshape((3, 3)),
+                   _part(work, at, _DU), _part(work, at, _DL), Tt, W_E, c[0], work[p0], int(work[p0 + 1]),
+                   use_interior, c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], lower, upper, chain, route, target,
+                   parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis)
+
+
+@njit(**INLINE)
+def _verdict(SC, wrap, mid, lower, upper, column, route):
+    """Wrap the revolute angles (ik.wrap_revolute) and judge: finite AND route within limits."""
+    q = SC[2, 0]
+    for i in wrap:
+        turns = math.floor((q[i] - mid[i] + math.pi) / _TWO_PI)
+        if turns != 0.0:
+            q[i] = q[i] - _TWO_PI * turns
+    for m in range(route.shape[0]):
+        v = q[column[route[m]]]
+        if not (math.isfinite(v) and lower[m] <= v <= upper[m]):
+            return False
+    return True
+
+
 def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits, offsets: dict):
     """The kernel kernel(work, q0, T, mode) -> 2·iterations + success, specialised to (layout,
-    link, interior): the captured arrays and numbers are compile-time constants."""
+    link, interior): the captured arrays and numbers are compile-time constants. It captures
+    nothing else (no compiled function), so that numba's disk cache, which keys a closure by
+    its captured values, finds it again in the next process."""
     parent, column, joint, aligned, sign, b, C0, C1, C2, slide = model(layout)
     axis = layout.axis
     plan = lm_batch.lm_plan(layout, link)
-    W_E, w_bar = np.ascontiguousarray(plan.W_E), float(plan.w_bar)
-    chain, route, target, lower, upper = plan.chain, plan.route, plan.target, plan.lower, plan.upper
+    W_E = read_only(plan.W_E)
+    chain, route, lower, upper = plan.chain, plan.route, read_only(plan.lower), read_only(plan.upper)
+    # read from an array inside the kernel: an int64, not a literal constant, so that lm_loop's
+    # signature is the batched kernel's (compiled and cached on disk once, not again per link)
+    target_cell = np.array([plan.target], dtype=np.int64)
     mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link, interior)
-    rot0, rot_growth, mu_decay = interior.rot0, interior.rot_growth, interior.mu_decay
-    energy_scale, tau = interior.energy, interior.boundary
+    constants = read_only(np.array([plan.w_bar, mu0, mu_min, bias_fade, interior.rot0, interior.rot_growth,
+                                    interior.mu_decay, interior.energy, interior.boundary], dtype=float))
     revolute, mid = lm_batch._wrap_plan(layout)
-    wrap = np.flatnonzero(revolute)
+    wrap, mid = read_only(np.flatnonzero(revolute)), read_only(mid)
     finite_limits = np.isfinite(lower) & np.isfinite(upper)
     band = np.where(finite_limits, 1e-3 * np.where(finite_limits, upper - lower, 1.0), 1e-3)  # interior_start
-    inside_lo, inside_hi = lower + band, upper - band
-    dof, L, k = layout.dof, layout.n_links, len(route)
-    o = {name: offsets[name] for name in offsets}
-    p0, _ = o["params"]
-    sc0, sc1 = o["SC"]
-    t0, t1 = o["T"]
-    j0, j1 = o["J"]
-    e0, e1 = o["e"]
-    we0, we1 = o["We"]
-    wj0, wj1 = o["WJ"]
-    w0, w1 = o["W"]
-    sw0, sw1 = o["sw"]
-    h0, h1 = o["H"]
-    g0, g1 = o["g"]
-    E0, E1 = o["E"]
-    du0, du1 = o["du"]
-    dl0, dl1 = o["dl"]
-
-    @njit(**INLINE)
-    def run(work, SC, q0, Tt, use_interior):
-        """One run from q0: lm_loop; (converged, iterations, ‖e‖). SC[2, 0] holds the iterate."""
-        for i in range(dof):
-            SC[2, 0, i] = q0[i]
-        if use_interior:  # ik_limits.interior_start on the route
-            for m in range(k):
-                col = column[route[m]]
-                SC[2, 0, col] = min(max(SC[2, 0, col], inside_lo[m]), inside_hi[m])
-        T = work[t0:t1].reshape((1, L, 3, 4))
-        J = work[j0:j1].reshape((1, 6, dof))
-        W = work[w0:w1].reshape((6, 6))
-        sw = work[sw0:sw1]
-        for r in range(6):
-            sw[r] = 1.0
-            for c in range(6):
-                W[r, c] = W_E[r, c]
-        return lm_loop(SC, T, J, work[e0:e1], work[we0:we1], work[wj0:wj1].reshape((6, k)), W, sw,
-                       work[h0:h1].reshape((k, k)), work[g0:g1], work[E0:E1].reshape((3, 3)), work[du0:du1],
-                       work[dl0:dl1], Tt, W_E, w_bar, work[p0], int(work[p0 + 1]), use_interior,
-                       mu0, mu_min, bias_fade, rot0, rot_growth, mu_decay, energy_scale, tau, lower, upper, chain,
-                       route, target, parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis)
-
-    @njit(**INLINE)
-    def verdict(SC):
-        """Wrap the revolute angles (ik.wrap_revolute) and judge: finite AND route within limits."""
-        q = SC[2, 0]
-        for i in wrap:
-            turns = math.floor((q[i] - mid[i] + math.pi) / _TWO_PI)
-            if turns != 0.0:
-                q[i] = q[i] - _TWO_PI * turns
-        for m in range(k):
-            v = q[column[route[m]]]
-            if not (math.isfinite(v) and lower[m] <= v <= upper[m]):
-                return False
-        return True
+    inside_lo, inside_hi = read_only(lower + band), read_only(upper - band)
+    at = read_only(np.array([offsets[name] for name in BUFFERS], dtype=np.int64))
+    dof = layout.dof
 
     @njit(**JIT)
     def kernel(work, q0, Tt, mode):
-        SC = work[sc0:sc1].reshape((3, 1, dof))
-        converged, iterations, norm = run(work, SC, q0, Tt, mode == 1)
-        ok = converged and verdict(SC)
+        SC = _part(work, at, _SC).reshape((3, 1, dof))
+        converged, iterations, norm = _run(work, SC, q0, Tt, mode == 1, at, constants, W_E, inside_lo, inside_hi,
+                                           lower, upper, chain, route, target_cell[0], parent, column, joint,
+                                           aligned, sign, b, C0, C1, C2, slide, axis)
+        ok = converged and _verdict(SC, wrap, mid, lower, upper, column, route)
         if mode == 2 and not ok:  # FallbackLimits: InteriorLimits from the same start
-            converged, more, norm = run(work, SC, q0, Tt, True)
+            converged, more, norm = _run(work, SC, q0, Tt, mode == 2, at, constants, W_E, inside_lo, inside_hi,
+                                         lower, upper, chain, route, target_cell[0], parent, column, joint,
+                                         aligned, sign, b, C0, C1, C2, slide, axis)
             iterations += more
-            ok = converged and verdict(SC)
-        work[p0 + 2] = norm
+            ok = converged and _verdict(SC, wrap, mid, lower, upper, column, route)
+        work[at[_PARAMS, 0] + 2] = norm
         return 2 * iterations + (1 if ok else 0)
 
     return kernel

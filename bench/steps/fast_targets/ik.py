@@ -303,7 +303,7 @@ def single_solve(case: RobotCase, target: Target) -> Measured:
     if not path.numba:
         raise Unavailable(f"not supported: {target.path} has no single-call solve")
     T, frames = case.reachable.targets, case.reachable.frames
-    # one sole's targets: its kernel compiles once per process and frame (tens of seconds)
+    # one sole's targets: its kernel is built once per process and frame (compiled on a robot's first run)
     sole = frames[case.sample[0]]
     sample = [i for i in case.sample if frames[i] == sole]
     calls = [(np.ascontiguousarray(T[i]), path.adapter.single_solver(sole)) for i in sample]

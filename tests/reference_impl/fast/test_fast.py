@@ -240,6 +240,26 @@ def test_single_call_equals_the_recursion(nb):
             np.testing.assert_allclose(one.J, J_ref[n], rtol=0, atol=TOL)
 
 
+def test_per_robot_kernels_capture_only_arrays_and_numbers(nb):
+    """SingleCall's and SingleSolve's kernels close over arrays and numbers only: numba's disk cache
+    keys a closure by the pickle of what it captures, and a captured compiled function pickles with
+    a fresh id in every process (the cache then never hits, and grows by a copy per run)."""
+    foot = OP3.feet["left"]
+    one, solve = nb.SingleCall(LAYOUT, foot), nb.SingleSolve(LAYOUT, foot)
+    for kernel in (one.fk_into.func, one.jacobian_into.func, solve._kernel):
+        captured = [cell.cell_contents for cell in kernel.py_func.__closure__]
+        assert captured and all(isinstance(value, (np.ndarray, int, float)) for value in captured), \
+            [type(value).__name__ for value in captured]
+
+
+def test_ik_kernels_cached_reads_numbas_cache(nb):
+    """Once the batched LM has run in this process, numba's cache holds its index (the adapter's
+    cue to compile it in a child process only on a checkout's first run)."""
+    T = fk_numpy.poses(*fk_numpy.fk_batch(LAYOUT, np.zeros((1, LAYOUT.dof))), [LAYOUT.link_index("l_leg_end")])[:, 0]
+    nb.lm_batch_solve(LAYOUT, "l_leg_end", T, np.zeros(LAYOUT.dof), max_iter=1)
+    assert nb.ik_kernels_cached()
+
+
 def test_compiled_sincos_matches_libm(nb):
     """The compiled sincos is within 3e-16 of libm, and falls back to libm past its range."""
     rng = np.random.default_rng(8)
