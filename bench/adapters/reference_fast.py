@@ -62,6 +62,10 @@ LIMITS_USED = {"lm": "joint limits not enforced",
                "lm_fallback": "joint limits not enforced, then interior for the failures",
                "lm_fallback_restarts": "joint limits not enforced, then interior for the failures, per start"}
 RESTART_METHODS = ("lm_fallback_restarts",)
+# reference_fast_numba's compile_mode: "all" (every kernel here, but the batched LM's in a child process
+# when numba's disk cache lacks it), "here" (the FK and IK kernels in this process: the compile times),
+# "lm" (only the batched LM kernel: that child's job)
+COMPILE_MODES = ("all", "here", "lm")
 # the fast-path targets' names of the joint-limit handling -> the policy
 LIMITS_POLICIES = {"check": None, "interior": InteriorLimits(), "fallback": FallbackLimits()}
 
@@ -269,9 +273,11 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
 
         return numba_status()
 
-    def __init__(self, spec):
+    def __init__(self, spec, compile_mode: str = "all"):
         from reference_impl.fast import FastPathUnavailable, numba_kernels
 
+        if compile_mode not in COMPILE_MODES:
+            raise ValueError(f"compile_mode {compile_mode!r}: expected one of {', '.join(COMPILE_MODES)}")
         try:
             self.kernels = numba_kernels()
         except FastPathUnavailable as exc:
@@ -279,29 +285,54 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
         super().__init__(spec)
         self._single: dict[str, object] = {}
         self._solvers: dict[str, object] = {}
-        self.compile_seconds = self._compile()
+        self.compile_seconds = self._compile(compile_mode)
 
-    def _compile(self) -> dict[str, float]:
-        """Compile every kernel now (seconds, once per process), so that no timing and no
-        IK time limit includes numba's first-call compilation; seconds per kernel."""
-        import time
+    def _compile(self, mode: str) -> dict[str, float]:
+        """Compile every kernel now (seconds, once per process), so that no timing and no IK time
+        limit includes numba's first-call compilation; seconds per kernel (COMPILE_MODES).
 
+        Where numba's disk cache lacks the batched LM kernel (the first run of a checkout), mode
+        "all" has a child process compile it into that cache on the other core while this one
+        compiles the FK kernels, the closed form and the fast-path targets' LM probe; this
+        process then loads it (had the child failed, it compiles it itself)."""
         frame = next(iter(self.spec.feet.values()), self.layout.link_names[-1])
+        q0 = np.zeros(len(self.joint_names))
+        p, R = self.fast.fk_numpy.fk_batch(self.layout, q0[None])  # the numpy FK: nothing to compile
+        target = self.fast.fk_numpy.poses(p, R, [self._check_frame(frame)])[0]  # (1, 4, 4)
+        lm_methods = [m for m in self.ik_methods if m in LM_LIMITS]
+        if mode == "lm":
+            return self._compile_ik(frame, q0, target, lm_methods)
+        child = None
+        if mode == "all" and lm_methods and not self.kernels.ik_kernels_cached():
+            from . import fresh_process
+
+            child = fresh_process.start(self.name, self.spec, {"compile_mode": "lm"})
         times = self.kernels.compile_all(self.layout, frame)
         self._single[frame] = times.pop("single")
-        q0 = np.zeros(len(self.joint_names))
-        target = self.fk(q0, [frame])
-        for method in self.ik_methods:
+        times.update(self._compile_ik(frame, q0, target, [m for m in self.ik_methods if m not in lm_methods]))
+        if mode == "all" and lm_methods:
+            self.kernels.compile_probe(self.layout, frame, q0, target[0])
+        if child is not None:
+            child.communicate()
+        return {**times, **self._compile_ik(frame, q0, target, lm_methods)}
+
+    def _compile_ik(self, frame: str, q0, target, methods) -> dict[str, float]:
+        """First calls of these IK methods' kernels toward target from q0: seconds per method."""
+        import time
+
+        times = {}
+        for method in methods:
             started = time.perf_counter()
             self.ik_batch(target, frame, q0, IKSettings(max_iter=1), method)
             times[f"ik_{method}"] = time.perf_counter() - started
         return times
 
     def single_solver(self, frame: str):
-        """The cached kernels_numba.SingleSolve of frame (one target per call). It is compiled on
-        first use, per process and frame (its constants are baked in, so numba cannot cache it
-        on disk: tens of seconds), which is why only the single-solve latency target builds it,
-        outside its timed calls; the IK methods run on the disk-cached batched kernels."""
+        """The cached kernels_numba.SingleSolve of frame (one target per call). It is built on first
+        use, per process and frame, and its kernel compiled (its constants are baked in: seconds,
+        once per robot and frame; later processes load it from numba's disk cache), which is why
+        only the single-solve latency target builds it, outside its timed calls; the IK methods run
+        on the batched kernels."""
         self._check_frame(frame)
         if frame not in self._solvers:
             self._solvers[frame] = self.kernels.SingleSolve(self.layout, frame)

@@ -2,9 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 
 from .case import RobotCase, Rows, Unavailable
@@ -14,22 +11,19 @@ from .targets import NUMBA
 def compile_seconds(spec) -> dict[str, float]:
     """Seconds of each numba kernel's first call, in a fresh Python process with an empty numba
     cache (this process and numba's on-disk cache may hold them already, which would time a
-    load, not a compile): the reference_fast_numba adapter's compile_seconds for spec."""
-    import json
-    import os
-    import subprocess
+    load, not a compile), every kernel compiled in that one process: the reference_fast_numba
+    adapter's compile_seconds for spec."""
     import tempfile
 
-    script = ("import json, sys; from robots import RobotSpec; from bench.adapters import make_adapter; "
-              "spec = RobotSpec.from_dict(json.loads(sys.stdin.read())); "
-              f"print(json.dumps(make_adapter({NUMBA!r}, spec).compile_seconds))")
+    from bench.adapters import fresh_process
+
     with tempfile.TemporaryDirectory(prefix="numba-cache-") as empty_cache:
-        done = subprocess.run([sys.executable, "-c", script], input=json.dumps(spec.to_dict()), capture_output=True,
-                              text=True, check=False, cwd=Path(__file__).resolve().parents[1],
-                              env={**os.environ, "NUMBA_CACHE_DIR": empty_cache})
-    if done.returncode != 0:
-        raise RuntimeError(f"measuring numba's compile times in a fresh process failed: {done.stderr[-2000:]}")
-    return json.loads(done.stdout.strip().splitlines()[-1])
+        child = fresh_process.start(NUMBA, spec, {"compile_mode": "here"}, report="compile_seconds",
+                                    env={"NUMBA_CACHE_DIR": empty_cache})
+        try:
+            return fresh_process.finish(child)
+        except RuntimeError as exc:
+            raise RuntimeError(f"measuring numba's compile times in a fresh process failed: {exc}") from None
 
 
 def compile_rows(rows: Rows, case: RobotCase) -> None:
