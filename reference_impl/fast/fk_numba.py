@@ -145,6 +145,8 @@ def prefetch_row(out, n):
 # Helpers take whole batch arrays and row indices (row: of SC, m: of T, n: of J),
 # never per-row views: a view or array argument per link costs reference counting (the
 # parent array's count raised and lowered per link) that outweighs the link's arithmetic.
+# Callers pass an index that is always 0 as np.int64(0), not 0: numba types a literal 0 apart
+# from an int64, and compiles the helper once more for it (the machine code is the same).
 @njit(**INLINE)
 def _local(C0, C1, C2, j, row, s, c):
     """Row `row` of C0 + s C1 − c C2 for link j, as three numbers."""
@@ -269,7 +271,7 @@ def _fk_batch_select(Q, T, chain, keep, parent, column, joint, aligned, sign, b,
         _block_sincos(Q, n0, n1, SC)
         for n in range(n0, n1):
             prefetch_row(T, n)
-            chain_poses(n - n0, SC, 0, S, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
+            chain_poses(n - n0, SC, np.int64(0), S, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
             for f in range(keep.shape[0]):
                 for r in range(3):
                     for c in range(4):
@@ -285,8 +287,8 @@ def _jacobian_batch(Q, J, chain, route, target, parent, column, joint, aligned, 
         _block_sincos(Q, n0, n1, SC)
         for n in range(n0, n1):
             prefetch_row(J, n)
-            chain_poses(n - n0, SC, 0, T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
-            jacobian_columns(n, J, 0, T, target, route, column, joint, axis)
+            chain_poses(n - n0, SC, np.int64(0), T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
+            jacobian_columns(n, J, np.int64(0), T, target, route, column, joint, axis)
 
 
 def model(layout: Layout) -> tuple:
@@ -425,14 +427,14 @@ def _compile_single_kernels(layout: Layout, link: str, arrays):
     def fk_one(work, q):
         T, SC = work[: 12 * L].reshape((1, L, 3, 4)), work[12 * L:].reshape((3, 1, dof))
         _single_sines(q, SC, all_columns)
-        chain_poses(0, SC, 0, T, links, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
+        chain_poses(np.int64(0), SC, np.int64(0), T, links, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
 
     @njit(**JIT)
     def jacobian_one(work, q):
         J, T = work[:n_J].reshape((1, 6, dof)), work[n_J: n_J + 12 * L].reshape((1, L, 3, 4))
         SC = work[n_J + 12 * L:].reshape((3, 1, dof))
         _single_sines(q, SC, route_columns)
-        chain_poses(0, SC, 0, T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
-        jacobian_columns(0, J, 0, T, target_cell[0], route, column, joint, axis)
+        chain_poses(np.int64(0), SC, np.int64(0), T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
+        jacobian_columns(np.int64(0), J, np.int64(0), T, target_cell[0], route, column, joint, axis)
 
     return fk_one, jacobian_one

@@ -74,8 +74,20 @@ def _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint,
     e and ‖e‖ of link `target` against Tt (_pose_error)."""
     for j in route:
         SC[0, 0, column[j]], SC[1, 0, column[j]] = sincos(SC[2, 0, column[j]])
-    chain_poses(0, SC, 0, T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
+    chain_poses(np.int64(0), SC, np.int64(0), T, chain, parent, column, joint, aligned, sign, b, C0, C1, C2, slide)
     return _pose_error(T, target, Tt, e, E)
+
+
+@njit(**INLINE)
+def _is_diagonal(W):
+    """Whether the 6 × 6 W has no non-zero entry off its diagonal (a bool, never a literal: a
+    flag first set to True is typed as the constant True for a while, and the helpers it is passed
+    to compile once more for that)."""
+    for r in range(6):
+        for c in range(6):
+            if r != c and W[r, c] != 0.0:
+                return False
+    return True
 
 
 @njit(**INLINE)
@@ -125,11 +137,7 @@ def lm_loop(SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl, Tt, W_E, w_bar, tol, ma
     k = route.shape[0]
     q = SC[2]
     rho, mu = rot0, mu0
-    diagonal = True
-    for r in range(6):
-        for c in range(6):
-            if r != c and W_E[r, c] != 0.0:
-                diagonal = False
+    diagonal = _is_diagonal(W_E)
     norm, converged, iteration = np.nan, False, 0
     for iteration in range(max_iter + 1):
         norm = _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b,
@@ -140,7 +148,7 @@ def lm_loop(SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl, Tt, W_E, w_bar, tol, ma
         if iteration == max_iter:
             break
         # Δq = (Jᵀ W J + (E + w̄) I)⁻¹ Jᵀ W e  (ik.lm_step), or its interior form
-        jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
+        jacobian_columns(np.int64(0), J, np.int64(0), T, target, route, column, joint, axis)
         if interior:
             sr = math.sqrt(rho)  # W_k = S W_E S (ik_limits.interior_weights)
             for r in range(3, 6):
@@ -251,20 +259,16 @@ def lm_probe(part, reps, q0, Tt, W_E, w_bar, chain, route, target, parent, colum
     for r in range(6):
         for c in range(6):
             W[r, c] = W_E[r, c]
-    diagonal = True
-    for r in range(6):
-        for c in range(6):
-            if r != c and W_E[r, c] != 0.0:
-                diagonal = False
+    diagonal = _is_diagonal(W_E)
     acc = _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b, C0, C1,
                          C2, slide)
-    jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
+    jacobian_columns(np.int64(0), J, np.int64(0), T, target, route, column, joint, axis)
     for _ in range(reps):
         if part == 0:
             acc += _iterate_error(SC, T, Tt, e, E, chain, route, target, parent, column, joint, aligned, sign, b,
                                   C0, C1, C2, slide)
         elif part == 1:
-            jacobian_columns(0, J, 0, T, target, route, column, joint, axis)
+            jacobian_columns(np.int64(0), J, np.int64(0), T, target, route, column, joint, axis)
             acc += J[0, 0, column[route[0]]]
         else:
             energy = _normal_equations(J, e, W, We, WJ, H, g, route, column, diagonal)
