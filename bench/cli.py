@@ -188,15 +188,16 @@ def _context(args) -> RunContext:
     if unknown:
         raise UsageError(f"unknown librar{'y' if len(unknown) == 1 else 'ies'} {', '.join(unknown)}; "
                          f"known: {', '.join(ADAPTERS)}")
-    out = args.out.resolve()
+    robots = () if args.command == "report" else _resolve_robots(args, sys.stderr)  # report: the CSVs' robots
+    frames = _frames(args.frames, robots)
+    out = args.out.resolve()  # created only once every flag is known good: a usage error leaves no folder
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UsageError(f"--out {args.out}: cannot create the results folder: {exc.strerror or exc}") from None
-    robots = () if args.command == "report" else _resolve_robots(args, sys.stderr)  # report: the CSVs' robots
     return RunContext(out=out, profile=PROFILES[args.profile], robots=robots,
                       libraries=tuple(dict.fromkeys(args.libraries or ADAPTERS)), seed=args.seed,
-                      resume=args.resume, shard=shard, frames=_frames(args.frames, robots))
+                      resume=args.resume, shard=shard, frames=frames)
 
 
 def main(argv=None) -> int:

@@ -50,6 +50,13 @@ def test_user_errors_are_one_clear_line_and_exit_2(args, message):
     assert done.returncode == 2 and message in done.stderr and "Traceback" not in done.stderr
 
 
+def test_a_usage_error_leaves_no_results_folder(tmp_path):
+    """--out is created only once the robots and frames are known good."""
+    out = tmp_path / "results"
+    done = _run("run", "--robot", "op4", "--out", str(out))
+    assert done.returncode == 2 and "unknown robot 'op4'" in done.stderr and not out.exists()
+
+
 def test_misspelled_step_is_an_error():
     """An unknown step name fails with the list of steps."""
     done = _run("timng")
