@@ -21,9 +21,12 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, make_adapter, open_adapter
+from bench.adapters import ADAPTERS, IKSettings, NotSupported, make_adapter, open_adapter
 from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from robots import get_robot_spec
+
+from peer_checks import (assert_jacobians_match, assert_linear_rows_first, assert_mass_and_com_match,
+                         assert_poses_match, nominal, open_or_skip, random_configurations)
 
 ROBOTS = ("op3", "textbook_biped")
 EXACT = 1e-12
@@ -31,14 +34,7 @@ STRICT, DEFAULT, LOOSE = (TOLERANCE_PROFILES[p] for p in ("strict", "default", "
 
 
 def drake_or_skip(spec):
-    try:
-        return make_adapter("drake", spec)
-    except AdapterUnavailable as exc:
-        pytest.skip(f"drake: {exc}")
-
-
-def nominal(spec, joint_names) -> np.ndarray:
-    return np.array([spec.nominal_posture.get(j, 0.0) for j in joint_names])
+    return open_or_skip("drake", spec)
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -53,41 +49,24 @@ def op3_case():
     return spec, make_adapter("reference", spec), drake_or_skip(spec)
 
 
-def random_configurations(ref, n: int, seed: int, scale: float = 1.0) -> np.ndarray:
-    lower, upper = ref.robot.joint_limits
-    return np.random.default_rng(seed).uniform(scale * lower, scale * upper, size=(n, len(ref.joint_names)))
-
-
 # -- conformance --------------------------------------------------------------------------------
 def test_fk_of_every_link_and_every_jacobian_match_the_reference(case):
     spec, ref, drake = case
-    links = list(ref.robot.link_names)
-    for q in random_configurations(ref, 5, seed=3):
-        assert np.abs(drake.fk(q, links) - ref.fk(q, links)).max() <= EXACT
-        for link in links:
-            assert np.abs(drake.jacobian(q, link) - ref.jacobian(q, link)).max() <= EXACT, link
+    links, configurations = list(ref.robot.link_names), random_configurations(spec, 5, seed=3)
+    assert_poses_match(drake, ref, configurations, links, EXACT)
+    assert_jacobians_match(drake, ref, configurations, links, EXACT)
 
 
 def test_sole_jacobian_rows_are_linear_then_angular(op3_case):
     """Drake's spatial-velocity Jacobian is [ω; v]: the adapter's top rows are the sole's linear velocity
     (checked against a finite difference of its FK position)."""
     spec, ref, drake = op3_case
-    q = nominal(spec, ref.joint_names)
-    foot = spec.feet["left"]
-    J = drake.jacobian(q, foot)
-    h = 1e-7
-    for i in range(len(q)):
-        dq = np.zeros_like(q)
-        dq[i] = h
-        velocity = (drake.fk(q + dq, [foot])[0, :3, 3] - drake.fk(q - dq, [foot])[0, :3, 3]) / (2 * h)
-        assert np.abs(J[:3, i] - velocity).max() <= 1e-7
+    assert_linear_rows_first(drake, nominal(spec, ref.joint_names), spec.feet["left"])
 
 
 def test_mass_and_com_match_the_reference_including_the_base_link(case):
     spec, ref, drake = case
-    assert abs(drake.total_mass() - ref.total_mass()) <= EXACT
-    for q in random_configurations(ref, 3, seed=5):
-        assert np.abs(drake.center_of_mass(q) - ref.center_of_mass(q)).max() <= EXACT
+    assert_mass_and_com_match(drake, ref, random_configurations(spec, 3, seed=5), EXACT)
 
 
 # -- errors and availability ----------------------------------------------------------------------
@@ -127,7 +106,7 @@ def test_ik_reaches_fk_targets(method, op3_case):
     passed = []
     for side, foot in spec.feet.items():
         others = [i for i, j in enumerate(ref.joint_names) if j not in spec.leg_joints[side]]
-        for q in random_configurations(ref, 3, seed=11, scale=0.4):
+        for q in random_configurations(spec, 3, seed=11, scale=0.4):
             target = ref.fk(q, [foot])[0]
             out = drake.ik(target, foot, q0, settings, method)
             assert out.settings_used and np.array_equal(out.q[others], q0[others])
@@ -215,6 +194,6 @@ def test_time_and_iteration_limits_reach_the_solvers(op3_case):
     start = time.perf_counter()
     out = drake.ik(far, foot, q0, IKSettings(1e-5, 1e-5, max_iter=100000, time_limit=0.05), "ipopt_constraints")
     assert time.perf_counter() - start < 0.5 and not out.library_success and "Wall time" in out.message, out.message
-    target = ref.fk(random_configurations(ref, 1, seed=2, scale=0.4)[0], [foot])[0]
+    target = ref.fk(random_configurations(spec, 1, seed=2, scale=0.4)[0], [foot])[0]
     out = drake.ik(target, foot, q0, IKSettings(1e-5, 1e-5, max_iter=1), "snopt_constraints")
     assert not out.library_success and "Major iterations limit' = 1" in out.settings_used, out.message

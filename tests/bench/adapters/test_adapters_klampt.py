@@ -17,9 +17,12 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
-from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, make_adapter, open_adapter
+from bench.adapters import ADAPTERS, IKSettings, NotSupported, make_adapter, open_adapter
 from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from robots import get_robot_spec
+
+from peer_checks import (assert_jacobians_match, assert_linear_rows_first, assert_mass_and_com_match,
+                         assert_poses_match, nominal, open_or_skip, random_configurations)
 
 ROBOTS = ("op3", "textbook_biped")
 EXACT = 1e-12
@@ -27,19 +30,7 @@ STRICT = TOLERANCE_PROFILES["strict"]
 
 
 def klampt_or_skip(spec):
-    try:
-        return make_adapter("klampt", spec)
-    except AdapterUnavailable as exc:
-        pytest.skip(f"klampt: {exc}")
-
-
-def nominal(spec, joint_names) -> np.ndarray:
-    return np.array([spec.nominal_posture.get(j, 0.0) for j in joint_names])
-
-
-def random_configurations(ref, n: int, seed: int, scale: float = 1.0) -> np.ndarray:
-    lower, upper = ref.robot.joint_limits
-    return np.random.default_rng(seed).uniform(scale * lower, scale * upper, size=(n, len(ref.joint_names)))
+    return open_or_skip("klampt", spec)
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -57,33 +48,21 @@ def op3_case():
 # -- conformance ----------------------------------------------------------------------------------
 def test_fk_of_every_link_and_every_jacobian_match_the_reference(case):
     spec, ref, klampt = case
-    links = list(ref.robot.link_names)
-    for q in random_configurations(ref, 5, seed=3):
-        assert np.abs(klampt.fk(q, links) - ref.fk(q, links)).max() <= EXACT
-        for link in links:
-            assert np.abs(klampt.jacobian(q, link) - ref.jacobian(q, link)).max() <= EXACT, link
+    links, configurations = list(ref.robot.link_names), random_configurations(spec, 5, seed=3)
+    assert_poses_match(klampt, ref, configurations, links, EXACT)
+    assert_jacobians_match(klampt, ref, configurations, links, EXACT)
 
 
 def test_sole_jacobian_rows_are_linear_then_angular(op3_case):
     """Klampt's getJacobian is [ω; v]: the adapter's top rows are the sole's linear velocity
     (checked against a finite difference of its FK position)."""
     spec, ref, klampt = op3_case
-    q = nominal(spec, ref.joint_names)
-    foot = spec.feet["right"]
-    J = klampt.jacobian(q, foot)
-    h = 1e-7
-    for i in range(len(q)):
-        dq = np.zeros_like(q)
-        dq[i] = h
-        velocity = (klampt.fk(q + dq, [foot])[0, :3, 3] - klampt.fk(q - dq, [foot])[0, :3, 3]) / (2 * h)
-        assert np.abs(J[:3, i] - velocity).max() <= 1e-7
+    assert_linear_rows_first(klampt, nominal(spec, ref.joint_names), spec.feet["right"])
 
 
 def test_mass_and_com_match_the_reference_including_the_base_link(case):
     spec, ref, klampt = case
-    assert abs(klampt.total_mass() - ref.total_mass()) <= EXACT
-    for q in random_configurations(ref, 3, seed=5):
-        assert np.abs(klampt.center_of_mass(q) - ref.center_of_mass(q)).max() <= EXACT
+    assert_mass_and_com_match(klampt, ref, random_configurations(spec, 3, seed=5), EXACT)
 
 
 def test_links_without_inertial_are_massless_again(op3_case):
@@ -136,7 +115,7 @@ def test_ik_reaches_fk_targets_with_the_base_fixed(method, op3_case):
     passed = []
     for side, foot in spec.feet.items():
         others = [i for i, j in enumerate(ref.joint_names) if j not in spec.leg_joints[side]]
-        for q in random_configurations(ref, 3, seed=11, scale=0.4):
+        for q in random_configurations(spec, 3, seed=11, scale=0.4):
             target = ref.fk(q, [foot])[0]
             out = klampt.ik(target, foot, q0, settings, method)
             assert out.settings_used and np.array_equal(out.q[others], q0[others])
@@ -152,7 +131,7 @@ def test_ik_reaches_fk_targets_with_the_base_fixed(method, op3_case):
 def test_ik_stops_at_max_iter(op3_case):
     spec, ref, klampt = op3_case
     q0 = nominal(spec, ref.joint_names)
-    target = ref.fk(random_configurations(ref, 1, seed=2, scale=0.4)[0], [spec.feet["left"]])[0]
+    target = ref.fk(random_configurations(spec, 1, seed=2, scale=0.4)[0], [spec.feet["left"]])[0]
     out = klampt.ik(target, spec.feet["left"], q0, IKSettings(1e-9, 1e-9, max_iter=1), "solve")
     assert out.iterations <= 1 and not out.library_success
 
@@ -204,7 +183,7 @@ def test_restarts_reach_what_one_solve_misses_and_repeat(op3_case):
     default = TOLERANCE_PROFILES["default"]
     settings = IKSettings(default.position_tol, default.rotation_tol)
     missed = 0
-    for q in random_configurations(ref, 6, seed=1):
+    for q in random_configurations(spec, 6, seed=1):
         target = ref.fk(q, [foot])[0]
         one = klampt.ik(target, foot, q0, settings, "solve")
         if one.library_success:

@@ -21,6 +21,8 @@ from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
 from reference_impl import load_robot
 from robots import get_robot_spec
 
+from peer_checks import assert_jacobians_match, assert_poses_match, open_or_skip, random_configurations
+
 ROBOTS = ("op3", "textbook_biped")
 EXACT = 1e-12
 FLOAT32_POSITION = 1e-7  # m: what float32 link-frame items are within, at these robots' sizes (< 1 m)
@@ -28,16 +30,7 @@ DEFAULT = TOLERANCE_PROFILES["default"]
 
 
 def get(spec):
-    try:
-        return make_adapter("pybullet", spec)
-    except AdapterUnavailable as exc:
-        pytest.skip(f"pybullet: {exc}")
-
-
-def random_configurations(spec, n: int, seed: int = 0, scale: float = 1.0) -> np.ndarray:
-    lower, upper = reference_joint_limits(spec)
-    middle, half = (lower + upper) / 2, scale * (upper - lower) / 2
-    return np.random.default_rng(seed).uniform(middle - half, middle + half, (n, len(lower)))
+    return open_or_skip("pybullet", spec)
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -48,18 +41,12 @@ def robot_case(request):
 
 def test_fk_of_every_link_matches_the_reference(robot_case):
     spec, ref, adapter = robot_case
-    links = load_robot(str(spec.urdf)).link_names
-    for q in random_configurations(spec, 5):
-        for T_a, T_r in zip(adapter.fk(q, links), ref.fk(q, links)):
-            position, rotation = pose_error(T_a, T_r)
-            assert position <= EXACT and rotation <= EXACT, (position, rotation)
+    assert_poses_match(adapter, ref, random_configurations(spec, 5), list(ref.robot.link_names), EXACT)
 
 
 def test_sole_jacobians_match_the_reference(robot_case):
     spec, ref, adapter = robot_case
-    for q in random_configurations(spec, 5, seed=1):
-        for foot in spec.feet.values():
-            assert np.abs(adapter.jacobian(q, foot) - ref.jacobian(q, foot)).max() <= EXACT
+    assert_jacobians_match(adapter, ref, random_configurations(spec, 5, seed=1), list(spec.feet.values()), EXACT)
 
 
 def test_link_frame_items_are_float32(robot_case):

@@ -15,11 +15,12 @@ import numpy as np
 import pytest
 
 from bench.adapters import ADAPTERS, AdapterUnavailable, IKSettings, NotSupported, make_adapter
-from bench.adapters.common import pose_error, reference_joint_limits
+from bench.adapters.common import reference_joint_limits
 from bench.adapters.trac_ik_adapter import DUMMY_ROOT, library_epsilon
 from bench.steps.ik.protocol import TOLERANCE_PROFILES, judge
-from reference_impl import load_robot
 from robots import get_robot_spec
+
+from peer_checks import assert_poses_match, open_or_skip, random_configurations
 
 ROBOTS = ("op3", "textbook_biped")
 EXACT = 1e-12
@@ -28,15 +29,7 @@ KDL_ROOT_WARNING = "does not support a root link with an inertia"
 
 
 def get(spec, **options):
-    try:
-        return make_adapter("trac_ik", spec, **options)
-    except AdapterUnavailable as exc:
-        pytest.skip(f"trac_ik: {exc}")
-
-
-def random_configurations(spec, n: int, seed: int = 0) -> np.ndarray:
-    lower, upper = reference_joint_limits(spec)
-    return np.random.default_rng(seed).uniform(lower, upper, (n, len(lower)))
+    return open_or_skip("trac_ik", spec, **options)
 
 
 @pytest.fixture(scope="module", params=ROBOTS)
@@ -47,11 +40,7 @@ def robot_case(request):
 
 def test_fk_of_every_link_matches_the_reference(robot_case):
     spec, ref, adapter = robot_case
-    links = load_robot(str(spec.urdf)).link_names
-    for q in random_configurations(spec, 5):
-        for T_a, T_r in zip(adapter.fk(q, links), ref.fk(q, links)):
-            position, rotation = pose_error(T_a, T_r)
-            assert position <= EXACT and rotation <= EXACT, (position, rotation)
+    assert_poses_match(adapter, ref, random_configurations(spec, 5), list(ref.robot.link_names), EXACT)
 
 
 def test_massless_root_silences_kdl_and_changes_no_pose(robot_case):
