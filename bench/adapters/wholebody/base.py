@@ -9,6 +9,8 @@ converted with reference_impl.floating_base.base_columns_from_local).
 
 from __future__ import annotations
 
+import time
+
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
@@ -80,6 +82,17 @@ class WholeBodyAdapter(ABC):
 
     def com_jacobian(self, state: WholeBodyState) -> np.ndarray:
         raise NotSupported(f"{self.name}: COM Jacobian not exposed")
+
+
+def loop_verdict(residuals: dict, settings: WholeBodySettings, steps: int, deadline: float) -> tuple[bool, str] | None:
+    """Where an iterative solve stands after `steps` iterations: (True, "converged ...") when every
+    task is within tolerance (residuals_ok), (False, "stopped ...") at max_iter or past the deadline
+    (a time.perf_counter() value), None while it goes on."""
+    if residuals_ok(residuals, settings):
+        return True, f"converged in {steps} iterations"
+    if steps >= settings.max_iter or time.perf_counter() > deadline:
+        return False, f"stopped after {steps} iterations ({'max_iter' if steps >= settings.max_iter else 'time limit'})"
+    return None
 
 
 def residuals_ok(residuals: dict, settings: WholeBodySettings) -> bool:

@@ -23,7 +23,7 @@ from reference_impl.rotation import rotation_angle
 
 from ..common import reference_joint_names, require
 from ..mink_adapter import body_pose, mujoco_urdf_text
-from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, residuals_ok
+from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, loop_verdict
 
 DT, QP_SOLVER = 1.0, "daqp"
 
@@ -143,11 +143,9 @@ class MinkWholeBody(WholeBodyAdapter):
                                              rotation_angle(T[:3, :3], T_star[:3, :3]))
             residuals["com"] = float(np.linalg.norm((data.subtree_com[self.base] - problem.com)[axes]))
             residuals["body"] = rotation_angle(body_pose(data, self.base)[:3, :3], problem.body_rotation)
-            if residuals_ok(residuals, settings):
-                success, message = True, f"converged in {steps} iterations"
-                break
-            if steps >= settings.max_iter or time.perf_counter() > deadline:
-                message = f"stopped after {steps} iterations ({'max_iter' if steps >= settings.max_iter else 'time limit'})"
+            verdict = loop_verdict(residuals, settings, steps, deadline)
+            if verdict is not None:
+                success, message = verdict
                 break
             try:
                 v = mink.solve_ik(conf, tasks, DT, QP_SOLVER, limits=self.limits)

@@ -20,7 +20,7 @@ import numpy as np
 from reference_impl.rotation import rotation_angle
 
 from ..common import reference_joint_names, require
-from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, residuals_ok
+from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, loop_verdict
 
 DT, QP_SOLVER = 1.0, "daqp"
 
@@ -84,11 +84,9 @@ class PinkWholeBody(WholeBodyAdapter):
             residuals["com"] = float(np.linalg.norm((c - problem.com)[axes]))
             residuals["body"] = rotation_angle(conf.get_transform_frame_to_world(self.spec.base_link).rotation,
                                                problem.body_rotation)
-            if residuals_ok(residuals, settings):
-                success, message = True, f"converged in {steps} iterations"
-                break
-            if steps >= settings.max_iter or time.perf_counter() > deadline:
-                message = f"stopped after {steps} iterations ({'max_iter' if steps >= settings.max_iter else 'time limit'})"
+            verdict = loop_verdict(residuals, settings, steps, deadline)
+            if verdict is not None:
+                success, message = verdict
                 break
             try:
                 v = pink.solve_ik(conf, tasks, DT, solver=QP_SOLVER, limits=limits)

@@ -23,7 +23,7 @@ from reference_impl.floating_base import base_columns_from_local
 from reference_impl.rotation import rotation_angle
 
 from ..common import reference_joint_names, require
-from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, residuals_ok
+from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, loop_verdict
 
 DAMPING = 1e-12
 COM_ROWS = {"xy": [0, 1], "xyz": [0, 1, 2]}
@@ -123,11 +123,9 @@ class PinocchioWholeBody(WholeBodyAdapter):
         steps, success, message = 0, False, ""
         while True:
             err, J, residuals = self._tasks(q, problem, soles, problem.body_rotation)
-            if residuals_ok(residuals, settings):
-                success, message = True, f"converged in {steps} iterations"
-                break
-            if steps >= settings.max_iter or time.perf_counter() > deadline:
-                message = f"stopped after {steps} iterations ({'max_iter' if steps >= settings.max_iter else 'time limit'})"
+            verdict = loop_verdict(residuals, settings, steps, deadline)
+            if verdict is not None:
+                success, message = verdict
                 break
             Jc = J[:, columns]
             v = np.zeros(self.model.nv)

@@ -23,7 +23,7 @@ from reference_impl.floating_base import base_columns_from_local
 from reference_impl.rotation import rotation_angle
 
 from ..common import JointMap, reference_joint_names, require
-from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, residuals_ok
+from .base import WholeBodyAdapter, WholeBodyOutcome, WholeBodyState, loop_verdict
 
 
 class PlacoWholeBody(WholeBodyAdapter):
@@ -112,11 +112,9 @@ class PlacoWholeBody(WholeBodyAdapter):
         deadline = time.perf_counter() + settings.time_limit
         steps, success, message = 0, False, ""
         while True:
-            if residuals_ok(self._residuals(problem), settings):
-                success, message = True, f"converged in {steps} iterations"
-                break
-            if steps >= settings.max_iter or time.perf_counter() > deadline:
-                message = f"stopped after {steps} iterations ({'max_iter' if steps >= settings.max_iter else 'time limit'})"
+            verdict = loop_verdict(self._residuals(problem), settings, steps, deadline)
+            if verdict is not None:
+                success, message = verdict
                 break
             try:
                 solver.solve(True)
