@@ -415,7 +415,8 @@ def _single_sines(q, SC, columns):
 
 def _compile_single_kernels(layout: Layout, link: str, arrays):
     parent, column, joint, aligned, sign, b, C0, C1, C2, slide = arrays
-    axis, links, chain, route = layout.axis, read_only(np.arange(1, layout.n_links)), layout.chain(link), layout.route(link)
+    axis, chain, route = layout.axis, layout.chain(link), layout.route(link)
+    links = read_only(np.arange(1, layout.n_links))
     all_columns, route_columns = read_only(layout.column[layout.column >= 0]), read_only(layout.column[route])
     L, dof, n_J = layout.n_links, layout.dof, 6 * layout.dof
     # the kernels capture only arrays and numbers (no compiled function), so numba's disk cache, which

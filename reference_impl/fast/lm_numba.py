@@ -283,7 +283,8 @@ def lm_probe(part, reps, q0, Tt, W_E, w_bar, chain, route, target, parent, colum
 
 def _probe_args(layout: Layout, link: str, q0, target) -> tuple:
     plan = lm_batch.lm_plan(layout, link)
-    return (np.ascontiguousarray(q0, dtype=float), np.ascontiguousarray(target, dtype=float), read_only(plan.W_E),
+    # fresh writable copies, whatever the caller holds (a read-only array would be another signature)
+    return (np.array(q0, dtype=float), np.array(target, dtype=float), read_only(plan.W_E),
             plan.w_bar, plan.chain, plan.route, plan.target, *model(layout), layout.axis)
 
 

@@ -150,13 +150,9 @@ class SingleSolve:
 
 
 # the parts of SingleSolve's work buffer, in order; row i of the kernel's offset table is part i's [start, end)
+# (sliced in place, work[at[i, 0]:at[i, 1]]: a helper taking i would compile once per part, i being a constant)
 BUFFERS = ("params", "SC", "T", "J", "e", "We", "WJ", "W", "sw", "H", "g", "E", "du", "dl")
 _PARAMS, _SC, _T, _J, _E, _WE, _WJ, _W, _SW, _H, _G, _ROT, _DU, _DL = range(len(BUFFERS))
-
-
-@njit(**INLINE)
-def _part(work, at, i):
-    return work[at[i, 0]:at[i, 1]]
 
 
 @njit(**INLINE)
@@ -171,16 +167,18 @@ def _run(work, SC, q0, Tt, use_interior, at, c, W_E, inside_lo, inside_hi, lower
         for m in range(k):
             col = column[route[m]]
             SC[2, 0, col] = min(max(SC[2, 0, col], inside_lo[m]), inside_hi[m])
-    W, sw = _part(work, at, _W).reshape((6, 6)), _part(work, at, _SW)
+    T, J = work[at[_T, 0]:at[_T, 1]].reshape((1, L, 3, 4)), work[at[_J, 0]:at[_J, 1]].reshape((1, 6, dof))
+    e, We, WJ = work[at[_E, 0]:at[_E, 1]], work[at[_WE, 0]:at[_WE, 1]], work[at[_WJ, 0]:at[_WJ, 1]].reshape((6, k))
+    W, sw = work[at[_W, 0]:at[_W, 1]].reshape((6, 6)), work[at[_SW, 0]:at[_SW, 1]]
+    H, g = work[at[_H, 0]:at[_H, 1]].reshape((k, k)), work[at[_G, 0]:at[_G, 1]]
+    E = work[at[_ROT, 0]:at[_ROT, 1]].reshape((3, 3))
+    du, dl = work[at[_DU, 0]:at[_DU, 1]], work[at[_DL, 0]:at[_DL, 1]]
     for r in range(6):
         sw[r] = 1.0
         for col in range(6):
             W[r, col] = W_E[r, col]
     p0 = at[_PARAMS, 0]
-    return lm_loop(SC, _part(work, at, _T).reshape((1, L, 3, 4)), _part(work, at, _J).reshape((1, 6, dof)),
-                   _part(work, at, _E), _part(work, at, _WE), _part(work, at, _WJ).reshape((6, k)), W, sw,
-                   _part(work, at, _H).reshape((k, k)), _part(work, at, _G), _part(work, at, _ROT).reshape((3, 3)),
-                   _part(work, at, _DU), _part(work, at, _DL), Tt, W_E, c[0], work[p0], int(work[p0 + 1]),
+    return lm_loop(SC, T, J, e, We, WJ, W, sw, H, g, E, du, dl, Tt, W_E, c[0], work[p0], int(work[p0 + 1]),
                    use_interior, c[1], c[2], c[3], c[4], c[5], c[6], c[7], c[8], lower, upper, chain, route, target,
                    parent, column, joint, aligned, sign, b, C0, C1, C2, slide, axis)
 
@@ -226,7 +224,7 @@ def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits,
 
     @njit(**JIT)
     def kernel(work, q0, Tt, mode):
-        SC = _part(work, at, _SC).reshape((3, 1, dof))
+        SC = work[at[_SC, 0]:at[_SC, 1]].reshape((3, 1, dof))
         converged, iterations, norm = _run(work, SC, q0, Tt, mode == 1, at, constants, W_E, inside_lo, inside_hi,
                                            lower, upper, chain, route, target_cell[0], parent, column, joint,
                                            aligned, sign, b, C0, C1, C2, slide, axis)
