@@ -209,7 +209,7 @@ def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits,
     W_E = read_only(plan.W_E)
     chain, route, lower, upper = plan.chain, plan.route, read_only(plan.lower), read_only(plan.upper)
     # read from an array inside the kernel: an int64, not a literal constant, so that lm_loop's
-    # signature is the batched kernel's (compiled and cached on disk once, not again per link)
+    # signature is the batched kernel's (compiled once per process, not again per link)
     target_cell = np.array([plan.target], dtype=np.int64)
     mu0, mu_min, bias_fade = lm_batch.interior_constants(layout, link, interior)
     constants = read_only(np.array([plan.w_bar, mu0, mu_min, bias_fade, interior.rot0, interior.rot_growth,
@@ -225,16 +225,17 @@ def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits,
     @njit(**JIT)
     def kernel(work, q0, Tt, mode):
         SC = work[at[_SC, 0]:at[_SC, 1]].reshape((3, 1, dof))
-        converged, iterations, norm = _run(work, SC, q0, Tt, mode == 1, at, constants, W_E, inside_lo, inside_hi,
-                                           lower, upper, chain, route, target_cell[0], parent, column, joint,
-                                           aligned, sign, b, C0, C1, C2, slide, axis)
-        ok = converged and _verdict(SC, wrap, mid, lower, upper, column, route)
-        if mode == 2 and not ok:  # FallbackLimits: InteriorLimits from the same start
-            converged, more, norm = _run(work, SC, q0, Tt, mode == 2, at, constants, W_E, inside_lo, inside_hi,
-                                         lower, upper, chain, route, target_cell[0], parent, column, joint,
-                                         aligned, sign, b, C0, C1, C2, slide, axis)
+        iterations, norm, ok = 0, np.nan, False
+        # FALLBACK (mode 2): a second run, InteriorLimits from the same start, where the first fails.
+        # One call site for both runs: the compiler then builds the inlined LM once, not twice
+        for run in range(2 if mode == 2 else 1):
+            converged, more, norm = _run(work, SC, q0, Tt, mode == 1 or run == 1, at, constants, W_E, inside_lo,
+                                         inside_hi, lower, upper, chain, route, target_cell[0], parent, column,
+                                         joint, aligned, sign, b, C0, C1, C2, slide, axis)
             iterations += more
             ok = converged and _verdict(SC, wrap, mid, lower, upper, column, route)
+            if ok:
+                break
         work[at[_PARAMS, 0] + 2] = norm
         return 2 * iterations + (1 if ok else 0)
 
