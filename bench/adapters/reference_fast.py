@@ -62,10 +62,11 @@ LIMITS_USED = {"lm": "joint limits not enforced",
                "lm_fallback": "joint limits not enforced, then interior for the failures",
                "lm_fallback_restarts": "joint limits not enforced, then interior for the failures, per start"}
 RESTART_METHODS = ("lm_fallback_restarts",)
-# reference_fast_numba's compile_mode: "all" (every kernel here, but the batched LM's in a child process
-# when numba's disk cache lacks it), "here" (the FK and IK kernels in this process: the compile times),
-# "lm" (only the batched LM kernel and the fast-path targets' LM probe: that child's job)
-COMPILE_MODES = ("all", "here", "lm")
+# reference_fast_numba's compile_mode: "all" (every kernel here, but the batched LM's and the fast-path
+# targets' in two child processes when numba's disk cache lacks the LM), "here" (the FK and IK kernels in
+# this process: the compile times), "lm" (the batched LM and the LM probe) and "single" (the first sole's
+# SingleSolve): the children's jobs
+COMPILE_MODES = ("all", "here", "lm", "single")
 # the fast-path targets' names of the joint-limit handling -> the policy
 LIMITS_POLICIES = {"check": None, "interior": InteriorLimits(), "fallback": FallbackLimits()}
 
@@ -292,28 +293,35 @@ class ReferenceFastNumbaAdapter(ReferenceFastNumpyAdapter):
         limit includes numba's first-call compilation; seconds per kernel (COMPILE_MODES).
 
         Where numba's disk cache lacks the batched LM kernel (the first run of a checkout), mode
-        "all" has a child process compile it and the fast-path targets' LM probe into that cache
-        on the other core while this one compiles the FK kernels and the closed form; this
-        process then loads the LM kernel (had the child failed, it compiles it itself)."""
+        "all" has two child processes compile into that cache, on the other core, what this one
+        would compile next: the batched LM and the fast-path targets' LM probe ("lm"), and the
+        first sole's SingleSolve ("single"), while this one compiles the FK kernels and the
+        closed form; it then loads the LM kernel (had a child failed, it compiles it itself).
+        SingleSolve has a process of its own because its kernel solves about 15 % faster when
+        the LM loop and its helpers compile with it than when they were compiled before it."""
         frame = next(iter(self.spec.feet.values()), self.layout.link_names[-1])
         q0 = np.zeros(len(self.joint_names))
         p, R = self.fast.fk_numpy.fk_batch(self.layout, q0[None])  # the numpy FK: nothing to compile
         target = self.fast.fk_numpy.poses(p, R, [self._check_frame(frame)])[0]  # (1, 4, 4)
         lm_methods = [m for m in self.ik_methods if m in LM_LIMITS]
-        if mode == "lm":  # the child's job
+        if mode == "lm":  # a child's job
             times = self._compile_ik(frame, q0, target, lm_methods)
             if lm_methods:
                 self.kernels.compile_probe(self.layout, frame, q0, target[0])
             return times
-        child = None
+        if mode == "single":  # the other child's job
+            if lm_methods:
+                self.single_solver(frame).solve(np.ascontiguousarray(target[0]), q0)
+            return {}
+        children = []
         if mode == "all" and lm_methods and not self.kernels.ik_kernels_cached():
             from . import fresh_process
 
-            child = fresh_process.start(self.name, self.spec, {"compile_mode": "lm"})
+            children = [fresh_process.start(self.name, self.spec, {"compile_mode": job}) for job in ("lm", "single")]
         times = self.kernels.compile_all(self.layout, frame)
         self._single[frame] = times.pop("single")
         times.update(self._compile_ik(frame, q0, target, [m for m in self.ik_methods if m not in lm_methods]))
-        if child is not None:
+        for child in children:
             child.communicate()
         return {**times, **self._compile_ik(frame, q0, target, lm_methods)}
 

@@ -1,9 +1,10 @@
-"""reference_fast_numba's compile: the batched LM in a child process on a checkout's first run.
+"""reference_fast_numba's compile: the batched LM in child processes on a checkout's first run.
 
 The adapter compiles every kernel when it opens. Where numba's disk cache lacks the batched LM
-kernel, a fresh process (bench.adapters.fresh_process) compiles it into that cache while this
-one compiles the rest; these tests check the decision, the child's real work into an empty
-cache, and the fresh-process plumbing the compile-time rows use too.
+kernel, fresh processes (bench.adapters.fresh_process) compile it, and the fast-path targets'
+kernels, into that cache while this one compiles the rest; these tests check the decision, the
+children's jobs (the LM's for real, into an empty cache), and the fresh-process plumbing the
+compile-time rows use too.
 """
 
 from __future__ import annotations
@@ -40,7 +41,8 @@ def test_the_lm_compiles_in_a_child_only_when_the_cache_lacks_it(cached, kernels
     monkeypatch.setattr(kernels, "ik_kernels_cached", lambda: cached)
     monkeypatch.setattr(fresh_process, "start", lambda *a, **k: _Child(started, *a, **k))
     adapter = ReferenceFastNumbaAdapter(OP3)
-    assert started == ([] if cached else [(("reference_fast_numba", OP3, {"compile_mode": "lm"}), {})])
+    assert started == ([] if cached else [(("reference_fast_numba", OP3, {"compile_mode": job}), {})
+                                          for job in ("lm", "single")])
     # whatever the child did (here: nothing), this process has every kernel afterwards
     assert {f"ik_{m}" for m in adapter.ik_methods} <= set(adapter.compile_seconds)
     assert {"fk_batch", "jacobian_batch", "single_fk"} <= set(adapter.compile_seconds)
@@ -54,6 +56,13 @@ def test_compile_mode_here_never_starts_a_child_and_a_bad_mode_is_an_error(kerne
     ReferenceFastNumbaAdapter(OP3, compile_mode="here")
     with pytest.raises(ValueError, match="compile_mode 'fast'"):
         ReferenceFastNumbaAdapter(OP3, compile_mode="fast")
+
+
+def test_the_single_solve_child_builds_the_first_soles_solver(kernels):
+    from bench.adapters.reference_fast import ReferenceFastNumbaAdapter
+
+    adapter = ReferenceFastNumbaAdapter(OP3, compile_mode="single")
+    assert adapter.compile_seconds == {} and list(adapter._solvers) == [OP3.feet["left"]]
 
 
 def test_the_child_compiles_the_lm_into_an_empty_cache(kernels, tmp_path):
