@@ -145,8 +145,8 @@ def prefetch_row(out, n):
 # Helpers take whole batch arrays and row indices (row: of SC, m: of T, n: of J),
 # never per-row views: a view or array argument per link costs reference counting (the
 # parent array's count raised and lowered per link) that outweighs the link's arithmetic.
-# The FK kernels pass an index that is always 0 as np.int64(0), not 0: numba types a literal 0
-# apart from an int64 and compiles the helper once more for it (their speed is the same either way).
+# Callers pass an index that is always 0 as np.int64(0), not 0: numba types a literal 0 apart from
+# an int64 and compiles the helper once more for it (the kernels' speed is the same either way).
 @njit(**INLINE)
 def _local(C0, C1, C2, j, row, s, c):
     """Row `row` of C0 + s C1 − c C2 for link j, as three numbers."""
