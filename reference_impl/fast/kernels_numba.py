@@ -59,7 +59,6 @@ def compile_all(layout: Layout, link: str) -> dict[str, float]:
     return times
 
 
-
 def ik_kernels_cached() -> bool:
     """Whether numba's disk cache holds an index for the batched LM kernel (written by an earlier
     process): a first run of a checkout has none. Reads numba's cache object; False where that

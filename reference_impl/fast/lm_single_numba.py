@@ -226,8 +226,7 @@ def _solve_kernel(layout: Layout, link: str, interior: ik_limits.InteriorLimits,
     def kernel(work, q0, Tt, mode):
         SC = work[at[_SC, 0]:at[_SC, 1]].reshape((3, 1, dof))
         iterations, norm, ok = 0, np.nan, False
-        # FALLBACK (mode 2): a second run, InteriorLimits from the same start, where the first fails.
-        # One call site for both runs: the compiler then builds the inlined LM once, not twice
+        # FALLBACK (mode 2): a second run, InteriorLimits from the same start, where the first fails
         for run in range(2 if mode == 2 else 1):
             converged, more, norm = _run(work, SC, q0, Tt, mode == 1 or run == 1, at, constants, W_E, inside_lo,
                                          inside_hi, lower, upper, chain, route, target_cell[0], parent, column,

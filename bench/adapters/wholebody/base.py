@@ -10,7 +10,6 @@ converted with reference_impl.floating_base.base_columns_from_local).
 from __future__ import annotations
 
 import time
-
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
