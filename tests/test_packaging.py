@@ -29,10 +29,8 @@ def _run(command, **kwargs):
     return done
 
 
-@pytest.fixture(scope="module")
-def installed(tmp_path_factory):
-    """(python of a fresh venv holding the wheel only, the wheel's file names)."""
-    tmp = tmp_path_factory.mktemp("packaging")
+def _wheel_in_fresh_venv(tmp: Path) -> tuple[Path, Path]:
+    """(python of a fresh venv holding the wheel only, no dependency; the wheel)."""
     source = tmp / "source"  # the tracked files only, so the build leaves nothing in the checkout
     for name in _tracked():
         (source / name).parent.mkdir(parents=True, exist_ok=True)
@@ -44,6 +42,15 @@ def installed(tmp_path_factory):
     _run([sys.executable, "-m", "venv", "--without-pip", str(venv)])
     python = venv / "bin" / "python"
     _run([sys.executable, "-m", "pip", "--python", str(python), "install", "--no-deps", "--no-index", str(wheel)])
+    return python, wheel
+
+
+@pytest.fixture(scope="module")
+def installed(tmp_path_factory):
+    """(python of a fresh venv holding the wheel, with this interpreter's packages as its dependencies;
+    the wheel's file names; the folder)."""
+    tmp = tmp_path_factory.mktemp("packaging")
+    python, wheel = _wheel_in_fresh_venv(tmp)
     # the dependencies: this interpreter's site-packages, processed as a site dir (its .pth files too),
     # after the fresh venv's own, which holds the wheel
     fresh = Path(_run([str(python), "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip())
@@ -80,3 +87,14 @@ def test_the_installed_suite_runs_from_outside_the_repository(installed):
     assert run.stderr.strip().splitlines()[-1].startswith("== total"), run.stderr[-2000:]
     for name in ("conformance.csv", "timing.csv", "ik_summary.csv", "lecture_jacobian_speeds.csv", "REPORT.md"):
         assert (outside / "results" / name).is_file(), name
+
+
+@pytest.mark.end_to_end
+def test_without_the_bench_extra_the_cli_says_what_to_install(tmp_path):
+    """The wheel alone, no dependencies (a plain `pip install .` without them): `python -m bench` names
+    the missing packages of the 'bench' extra and the command that installs them, exit 2, no traceback."""
+    python, _ = _wheel_in_fresh_venv(tmp_path)
+    done = subprocess.run([str(python), "-m", "bench", "list"], capture_output=True, text=True, timeout=120,
+                          cwd=tmp_path, env={"PATH": "/usr/bin:/bin", "HOME": str(tmp_path)})
+    assert done.returncode == 2 and "Traceback" not in done.stderr, done.stderr
+    assert "missing: pandas, matplotlib" in done.stderr and "pip install '.[bench]'" in done.stderr
